@@ -22,7 +22,7 @@ __all__ = ["add_parser", "run", "scenario_files"]
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add the ``batch`` subcommand to ``psmc-sim``'s subparsers; return its parser."""
-    from psmc_sim.workflows.batch import DEFAULT_CHUNK_RUNS
+    from psmc_sim.workflows.defaults import DEFAULT_CHUNK_RUNS
 
     p = subparsers.add_parser(
         "batch",

@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     from psmc_sim.analysis.tables import rows_from_summaries, to_text
     from psmc_sim.resources import find_scenario
     from psmc_sim.scenario.parse import load_scenario
-    from psmc_sim.sim.loop import simulate
+    from psmc_sim.viz.worker import figure_worker
     from psmc_sim.workflows.interrupts import deferred_interrupts
     from psmc_sim.workflows.lock import output_lock
     from psmc_sim.workflows.outputs import check_file_names, write_scenario_results
@@ -48,15 +48,19 @@ def run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else Path("results") / scenario.name
     formats = ("png", "svg") if args.svg else ("png",)
     check_file_names(scenario, out, formats)  # before simulating: a name too long in bytes costs nothing
-    # One writer per folder, from before the simulation: a second one is refused at once.
-    with output_lock(out):
+    # One writer per folder, from before the simulation: a second one is refused at once. The
+    # figure worker imports matplotlib while this process imports the simulator (numba) and
+    # simulates (psmc_sim.viz.worker); it starts first.
+    with output_lock(out), figure_worker() as worker:
+        from psmc_sim.sim.loop import simulate
+
         bar = ProgressBar(scenario.name, enabled=not args.quiet)
         try:
             results = simulate(scenario, progress=bar)
         finally:
             bar.close()
         with deferred_interrupts():  # an interrupt now waits until the folder is complete
-            summaries = write_scenario_results(scenario, results, out, formats=formats)
+            summaries = write_scenario_results(scenario, results, out, formats=formats, worker=worker)
     print(f"{scenario.name}: {scenario.description}" if scenario.description else scenario.name)
     print(to_text(rows_from_summaries(scenario.name, summaries)))
     return report_runs(results, out)

@@ -19,7 +19,7 @@ from typing import Any
 
 from psmc_sim.cli.exit_codes import ExitStatus
 from psmc_sim.errors import InputError
-from psmc_sim.workflows.sweep import DEFAULT_CHUNK, PLOT_METRICS
+from psmc_sim.workflows.defaults import DEFAULT_CHUNK, PLOT_METRICS
 
 __all__ = ["add_parser", "main", "run"]
 

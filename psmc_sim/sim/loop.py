@@ -458,16 +458,47 @@ def simulate_many(
     entries = [registry.get(spec.type) for _, spec in runs]
     own = [i for i, e in enumerate(entries) if not e.in_loop]
     if own:
-        rest = [i for i in range(len(runs)) if i not in set(own)]
-        done = simulate_many([runs[i] for i in rest], progress=progress, nthread=nthread, engine=engine)
-        out = dict(zip(rest, done, strict=True))
-        by_engine: dict[str, list[int]] = {}
-        for i in own:  # the runs of one own path step together (MJ-PID: one batched rollout)
-            by_engine.setdefault(entries[i].engines[0], []).append(i)
-        for name, idx in by_engine.items():
-            out |= dict(zip(idx, _OWN_PATHS[name]([runs[i] for i in idx], nthread=nthread), strict=True))
-        own_results = [out[i] for i in range(len(runs))]
-        return MujocoWarnings.attach(own_results, runs[0][0].settle, runs[0][0].control_period)
+        results = _simulate_with_own_paths(runs, entries, own, progress, nthread, engine)
+    else:
+        results = _simulate_loop(runs, progress, nthread, engine)
+    return MujocoWarnings.attach(results, runs[0][0].settle, runs[0][0].control_period)
+
+
+def _simulate_with_own_paths(runs, entries, own, progress, nthread, engine) -> list[RunResult]:
+    """The runs of types with their own path (MJ-PID) and the others, at the same time.
+
+    The own paths run on a thread beside the shared loop: MJ-PID's rollouts are MuJoCo's C
+    (no GIL) and proceed while the shared loop's first block loads the compiled kernel (Python,
+    the GIL). Neither reads the other's state, so the series are those of one after the other.
+    The thread is a daemon: an interrupt of the loop does not wait for a rollout to end.
+    """
+    rest = [i for i in range(len(runs)) if i not in set(own)]
+    by_engine: dict[str, list[int]] = {}
+    for i in own:  # the runs of one own path step together (MJ-PID: one batched rollout)
+        by_engine.setdefault(entries[i].engines[0], []).append(i)
+    box: dict[str, Any] = {}
+
+    def own_paths() -> None:
+        try:
+            out: dict[int, RunResult] = {}
+            for name, idx in by_engine.items():
+                out |= dict(zip(idx, _OWN_PATHS[name]([runs[i] for i in idx], nthread=nthread), strict=True))
+            box["out"] = out
+        except BaseException as exc:  # raised in the caller's thread below
+            box["error"] = exc
+
+    thread = threading.Thread(target=own_paths, name="psmc-sim own paths", daemon=True)
+    thread.start()
+    done = _simulate_loop([runs[i] for i in rest], progress, nthread, engine) if rest else []
+    thread.join()
+    if "error" in box:
+        raise box["error"]
+    out = dict(zip(rest, done, strict=True)) | box["out"]
+    return [out[i] for i in range(len(runs))]
+
+
+def _simulate_loop(runs, progress, nthread, engine) -> list[RunResult]:
+    """The runs of types that run in the shared loop (numba or numpy engine)."""
     sc0 = runs[0][0]
     for sc, _ in runs:
         if (sc.arm is not sc0.arm) or (sc.control_period, sc.settle) != (sc0.control_period, sc0.settle):
@@ -493,8 +524,7 @@ def simulate_many(
     loop(arm, plan, groups, lim, rec, nthread, progress, total)
     if progress is not None:
         progress(total, total)
-    results = [_result(i, sc, spec, arm, plan, rec, Fmax, proxy) for i, (sc, spec) in enumerate(runs)]
-    return MujocoWarnings.attach(results, sc0.settle, sc0.control_period)
+    return [_result(i, sc, spec, arm, plan, rec, Fmax, proxy) for i, (sc, spec) in enumerate(runs)]
 
 
 def _limits(arm: Arm, T: float, Fmax: np.ndarray) -> _Limits:

@@ -6,10 +6,18 @@ gray line, power cuts shaded, one colour per run and a legend. A scenario with a
 (``[metrics] steady``, e.g. Fig. 12's hold) gets a third column zooming on the error
 :math:`p_d - p` [deg] in that window, where a steady-state error of a hundredth of a degree,
 invisible on the angle axis, can be read.
+
+Cost: a figure is drawn once. The margins are fixed in inches (the layout is the same grid for
+every scenario, so nothing needs measuring) instead of matplotlib's constrained layout, which
+draws every text an extra time to measure it; and for a raster format the lines are reduced to
+what the pixels can show, each pixel column's minimum and maximum (:func:`envelope`): every
+extreme, so every overshoot and every chattering band, is kept. A vector format (SVG) gets every
+sample.
 """
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -25,21 +33,73 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["plot_runs", "save_figure"]
+__all__ = ["FIGURE_DPI", "envelope", "plot_runs", "save_figure", "warm_up", "write_run_figures"]
+
+#: The resolution [dots per inch] figures are saved at.
+FIGURE_DPI = 120
+
+#: Fixed margins [in]: left of each column (two-line y label and tick labels), right, top (title;
+#: with a zoom column also its title), bottom (tick labels and x label), one legend row, gap
+#: between rows.
+_LEFT, _RIGHT, _TOP, _TOP_ZOOM, _BOTTOM, _LEGEND_ROW, _ROW_GAP = 1.0, 0.2, 0.45, 0.65, 0.55, 0.26, 0.12
+_LEGEND_COLUMNS = 6
 
 
-def _pyplot() -> Any:
-    """``matplotlib.pyplot`` on the headless Agg backend, imported on the first figure.
+def _figure(figsize: tuple[float, float]) -> Figure:
+    """A matplotlib figure on the headless Agg canvas, without pyplot.
 
-    Not at import: the modules that import this one (the outputs of ``run``, ``batch``,
-    ``report``) are loaded by commands that draw nothing, and matplotlib costs about 0.3 s.
+    matplotlib is imported here, on the first figure, not at import: the modules that import
+    this one (the outputs of ``run``, ``batch``, ``report``) are loaded by commands that draw
+    nothing. pyplot is not needed (no window, no global figure list to close) and costs another
+    0.1 s to import.
     """
-    import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")  # headless: figures go to files
-    import matplotlib.pyplot as plt
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig
 
-    return plt
+
+def envelope(t: np.ndarray, y: np.ndarray, columns: int) -> tuple[np.ndarray, np.ndarray]:
+    """The samples of ``y(t)`` a line ``columns`` pixels wide can show: each column's minimum and maximum.
+
+    The samples are split into ``columns`` runs of equal length; of each run the samples at its
+    minimum and its maximum are kept, in time order, with the first and the last sample. The
+    line drawn through them covers the same pixels as the line through every sample (each
+    column spans the same range), so peaks, overshoots and chattering bands look the same.
+    A NaN in a run is kept (the line keeps its gap). Nothing is reduced when there are fewer
+    than four samples per column.
+
+    Args:
+        t: Sample times, increasing, shape ``(n,)``.
+        y: Values, shape ``(n,)``.
+        columns: Pixel columns the line spans.
+    """
+    n = t.size
+    if columns < 1 or n < 4 * columns:
+        return t, y
+    k = -(-n // columns)  # samples per column (the last column may be short)
+    full = n // k * k
+    blocks = y[:full].reshape(-1, k)
+    starts = np.arange(0, full, k)
+    with np.errstate(invalid="ignore"):
+        keep = np.concatenate([starts + np.argmin(blocks, axis=1), starts + np.argmax(blocks, axis=1)])
+    keep = np.unique(np.concatenate([keep, [0, n - 1], np.arange(full, n)]))
+    return t[keep], y[keep]
+
+
+def _plot(ax: Axes, t: np.ndarray, y: np.ndarray, columns: int | None, **kw: Any) -> None:
+    """``ax.plot(t, y)``, reduced to the extremes of ``columns`` pixel columns (every sample if None).
+
+    An axes whose time range was set narrower than the data (``window``) gets as many columns
+    per second as it shows.
+    """
+    if columns is not None and t.size > 1:
+        span = float(np.ptp(t))
+        shown = float(np.ptp(ax.get_xlim())) if not ax.get_autoscalex_on() else span
+        t, y = envelope(t, y, int(columns * max(1.0, span / max(shown, 1e-12))))
+    ax.plot(t, y, **kw)
 
 
 def plot_runs(
@@ -49,6 +109,7 @@ def plot_runs(
     title: str = "",
     window: tuple[float, float] | None = None,
     zoom: tuple[float, float] | None = None,
+    dpi: float | None = None,
 ) -> Figure:
     """Angle and torque against time for each joint, all runs overlaid.
 
@@ -59,6 +120,9 @@ def plot_runs(
         window: Time range [s] to show (default: the whole run).
         zoom: Time range [s] of a third column showing the error ``p_d - p`` [deg] (default: the
             run's steady window ``meta["steady"]``, if it has one; none otherwise).
+        dpi: The resolution [dots per inch] the figure will be saved at: lines are reduced to
+            each pixel column's extremes (:func:`envelope`). None (the default) draws every
+            sample, as a vector format needs.
 
     Returns:
         The figure (not shown; save it with :func:`save_figure`).
@@ -71,19 +135,32 @@ def plot_runs(
     if zoom is None and first.info.steady is not None:
         zoom = first.info.steady
     ncol = 3 if zoom is not None else 2
-    plt = _pyplot()
-    fig, axes = plt.subplots(nrow, ncol, figsize=(5.5 * ncol, 2.3 * nrow + 1.2), squeeze=False, layout="constrained")
+    legend_rows = -(-(len(results) + 1 + bool(first.info.power_cuts)) // _LEGEND_COLUMNS)
+    width, height = 5.5 * ncol, 2.3 * nrow + 1.2 + _LEGEND_ROW * max(legend_rows - 1, 0)
+    fig = _figure((width, height))
+    top = _TOP_ZOOM if zoom is not None else _TOP
+    bottom = _BOTTOM + _LEGEND_ROW * legend_rows
+    axes_w = (width - ncol * _LEFT - _RIGHT) / ncol
+    axes_h = (height - top - bottom - (nrow - 1) * _ROW_GAP) / nrow
+    axes = fig.subplots(nrow, ncol, squeeze=False, gridspec_kw={
+        "left": _LEFT / width, "right": 1 - _RIGHT / width, "top": 1 - top / height, "bottom": bottom / height,
+        "wspace": _LEFT / axes_w, "hspace": _ROW_GAP / axes_h,
+    })  # fmt: skip
+    columns = None if dpi is None else max(1, round(axes_w * dpi))
+    if window is not None:
+        for ax in axes[:, :2].flat:
+            ax.set_xlim(*window)
     for r, j in enumerate(joints):
         ax_p, ax_f = axes[r, 0], axes[r, 1]
         name = first.joint_names[j]
-        ax_p.plot(first.t, deg(first.p_d[:, j]), color="0.6", lw=5, alpha=0.6,
-                  label="desired $p_d$", solid_capstyle="butt")  # fmt: skip
+        _plot(ax_p, first.t, deg(first.p_d[:, j]), columns, color="0.6", lw=5, alpha=0.6,
+              label="desired $p_d$", solid_capstyle="butt")  # fmt: skip
         for n, res in enumerate(results):
             c = run_color(n)
             # A run that diverged while settling has no samples: it keeps its legend entry.
             label = res.label if res.t.size else f"{res.label} (diverged before t = 0: no samples)"
-            ax_p.plot(res.t, deg(res.p[:, j]), color=c, lw=1.3, label=label)
-            ax_f.plot(res.t, res.f[:, j], color=c, lw=1.0, label=label)
+            _plot(ax_p, res.t, deg(res.p[:, j]), columns, color=c, lw=1.3, label=label)
+            _plot(ax_f, res.t, res.f[:, j], columns, color=c, lw=1.0, label=label)
             if res.diverged and res.t.size:
                 ax_p.axvline(res.t[-1], color=c, ls=":", lw=1)
         F = float(np.max([res.F[j] for res in results]))
@@ -99,10 +176,8 @@ def plot_runs(
         ax_f.set_ylabel(f"joint {j + 1} ({name})\ntorque [N·m]")
         for ax in (ax_p, ax_f):
             ax.grid(True, lw=0.4, alpha=0.6)
-            if window is not None:
-                ax.set_xlim(*window)
         if zoom is not None:
-            _zoom_error(axes[r, 2], results, j, zoom, name)
+            _zoom_error(axes[r, 2], results, j, zoom, name, columns)
     for r in range(nrow - 1):  # time axes shared by column: the zoom has its own
         for col in range(ncol):
             axes[r, col].sharex(axes[-1, col])
@@ -110,17 +185,20 @@ def plot_runs(
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 6), frameon=False)
+    fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.08 / height),
+               ncol=min(len(labels), _LEGEND_COLUMNS), frameon=False)  # fmt: skip
     if title:
-        fig.suptitle(title, fontsize=11)
+        fig.suptitle(title, fontsize=11, y=1 - 0.12 / height, va="top")
     return fig
 
 
-def _zoom_error(ax: Axes, results: Sequence[RunResult], j: int, zoom: tuple[float, float], name: str) -> None:
+def _zoom_error(
+    ax: Axes, results: Sequence[RunResult], j: int, zoom: tuple[float, float], name: str, columns: int | None
+) -> None:
     """The error ``p_d - p`` [deg] of joint ``j`` in the time range ``zoom`` [s], every run, zero marked."""
     for n, res in enumerate(results):
         m = (res.t >= zoom[0]) & (res.t <= zoom[1])
-        ax.plot(res.t[m], deg(res.e[m, j]), color=run_color(n), lw=1.3, label=res.label)
+        _plot(ax, res.t[m], deg(res.e[m, j]), columns, color=run_color(n), lw=1.3, label=res.label)
     ax.axhline(0.0, color="0.6", lw=1.0)
     ax.set_xlim(*zoom)
     ax.set_ylabel(f"joint {j + 1} ({name})\nerror $p_d - p$ [deg]")
@@ -128,11 +206,47 @@ def _zoom_error(ax: Axes, results: Sequence[RunResult], j: int, zoom: tuple[floa
     ax.grid(True, lw=0.4, alpha=0.6)
 
 
-def save_figure(fig: Figure, path: Path, *, dpi: int = 120) -> Path:
-    """Save a figure atomically; the format follows the suffix (``.png``, ``.svg``, ``.pdf``)."""
+def save_figure(fig: Figure, path: Path, *, dpi: float = FIGURE_DPI) -> Path:
+    """Save a figure atomically, in the format of the suffix (``.png``, ``.svg``, ``.pdf``); same figure, same bytes."""
     path = Path(path)
     fmt = path.suffix.lstrip(".") or "png"
-    with atomic_write(path) as fh:
-        fig.savefig(fh, format=fmt, dpi=dpi)
-    _pyplot().close(fig)
+    import matplotlib
+
+    # The same figure gives the same bytes: no date stamp (SVG, PDF), SVG ids not salted at random.
+    metadata = {"Date": None} if fmt == "svg" else {"CreationDate": None} if fmt == "pdf" else None
+    with atomic_write(path) as fh, matplotlib.rc_context({"svg.hashsalt": "psmc-sim"}):
+        fig.savefig(fh, format=fmt, dpi=dpi, metadata=metadata)
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None:  # a figure made with pyplot (the sweep's) leaves pyplot's list
+        plt.close(fig)
     return path
+
+
+def write_run_figures(
+    results: Sequence[RunResult],
+    out: Path,
+    name: str,
+    formats: Sequence[str] = ("png",),
+    joints: Sequence[int] | None = None,
+    title: str = "",
+) -> list[Path]:
+    """Draw the runs' figure (:func:`plot_runs`) once per format and save it as ``out/<name>.<fmt>``.
+
+    A PNG's lines are reduced to its pixels' extremes; an SVG, a vector format one may zoom
+    into, gets every sample.
+    """
+    paths = []
+    for fmt in formats:
+        fig = plot_runs(results, joints, title=title, dpi=FIGURE_DPI if fmt == "png" else None)
+        paths.append(save_figure(fig, Path(out) / f"{name}.{fmt}", dpi=FIGURE_DPI))
+    return paths
+
+
+def warm_up() -> None:
+    """Import matplotlib and draw one text: what a process's first figure pays for once (fonts, caches)."""
+    fig = _figure((1.0, 1.0))
+    ax = fig.subplots()
+    ax.plot([0.0, 1.0], [0.0, 1.0])
+    ax.set_xlabel("time [s]")
+    ax.set_title("$p_d$", fontsize=9)
+    fig.canvas.draw()

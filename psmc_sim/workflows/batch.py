@@ -27,6 +27,7 @@ from psmc_sim.results.run import RunResult
 from psmc_sim.results.store import check_complete, resume_key
 from psmc_sim.scenario.parse import Scenario, ScenarioError, load_scenario
 from psmc_sim.sim.loop import Progress, simulate_many
+from psmc_sim.workflows.defaults import DEFAULT_CHUNK_RUNS
 from psmc_sim.workflows.interrupts import deferred_interrupts
 from psmc_sim.workflows.lock import check_free, output_lock
 from psmc_sim.workflows.outputs import check_file_names, complete_figures, write_scenario_results
@@ -35,10 +36,6 @@ from psmc_sim.workflows.status import ExitStatus
 
 __all__ = ["DEFAULT_CHUNK_RUNS", "BatchOutcome", "plan_chunks", "run_batch", "simulate_scenarios"]
 
-#: Runs per chunk by default. Batching more runs than this barely lowers the cost per run
-#: (measured: 0.055 s per 7 s run for 3 together, 0.035 for 12, 0.033 for 48, on 2 cores),
-#: while an interrupt loses at most one chunk.
-DEFAULT_CHUNK_RUNS = 8
 
 #: Files and folders the batch writes beside the scenario folders (case-folded); ``record``:
 #: the record runs of :mod:`psmc_sim.workflows.record`.

@@ -11,8 +11,9 @@ import contextlib
 import json
 import os
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from psmc_sim.analysis.metrics import summarize
 from psmc_sim.analysis.tables import rows_from_summaries, to_csv
@@ -20,7 +21,10 @@ from psmc_sim.results.io import file_record, write_json, write_text
 from psmc_sim.results.run import RunResult, load_run, save_run, slug
 from psmc_sim.results.store import METRICS_FILE, listed_files, provenance
 from psmc_sim.scenario.parse import Scenario, ScenarioError
-from psmc_sim.viz.figures import plot_runs, save_figure
+from psmc_sim.viz.figures import write_run_figures
+
+if TYPE_CHECKING:
+    from psmc_sim.viz.worker import FigureWorker
 
 __all__ = ["METRICS_CSV", "check_file_names", "complete_figures", "write_figures", "write_scenario_results"]
 
@@ -29,15 +33,24 @@ METRICS_CSV = "metrics.csv"
 
 
 def write_figures(
-    scenario: Scenario, results: Sequence[RunResult], out: Path, formats: Sequence[str] = ("png",)
+    scenario: Scenario,
+    results: Sequence[RunResult],
+    out: Path,
+    formats: Sequence[str] = ("png",),
+    worker: FigureWorker | None = None,
 ) -> list[Path]:
-    """Write the scenario's figure in each format (``png``, ``svg``) to ``out/<scenario>.<fmt>``."""
+    """Write the scenario's figure in each format (``png``, ``svg``) to ``out/<scenario>.<fmt>``.
+
+    With a ``worker`` (:mod:`psmc_sim.viz.worker`) the child process draws them; if it does not,
+    this process does, with the same code.
+    """
     plot = scenario.plot
-    paths = []
-    for fmt in formats:
-        fig = plot_runs(results, plot.joints if plot else None, title=plot.title if plot else scenario.name)
-        paths.append(save_figure(fig, Path(out) / f"{scenario.name}.{fmt}"))
-    return paths
+    joints, title = (plot.joints if plot else None), (plot.title if plot else scenario.name)
+    if worker is not None:
+        paths = worker.draw(results, out, scenario.name, formats, joints, title)
+        if paths is not None:
+            return paths
+    return write_run_figures(results, out, scenario.name, formats, joints, title)
 
 
 def _record_files(out: Path, paths: Sequence[Path]) -> dict[str, dict[str, Any]]:
@@ -125,6 +138,7 @@ def write_scenario_results(
     out: Path,
     *,
     formats: Sequence[str] = ("png",),
+    worker: FigureWorker | None = None,
 ) -> list[dict[str, Any]]:
     """Write runs, figure and metrics of a simulated scenario to ``out``; return the summaries.
 
@@ -141,11 +155,18 @@ def write_scenario_results(
     # Set aside, not deleted: the folder is not complete from now on, and its file list survives.
     with contextlib.suppress(FileNotFoundError):
         os.replace(out / METRICS_FILE, out / _PREVIOUS)
-    run_files = [save_run(res, out / "runs") for res in results]
-    summaries = [summarize(res) for res in results]
-    # The metrics table as ``psmc-sim run`` prints it, every column, for spreadsheets and pandas.
-    write_text(out / METRICS_CSV, to_csv(rows_from_summaries(scenario.name, summaries)))
-    figures = write_figures(scenario, results, out, formats)
+    # The run files are compressed on worker threads (zlib lets go of the GIL) while this one
+    # computes the metrics and draws the figures. With a figure ``worker`` process, the child
+    # draws from the start and a thread here waits for it.
+    savers = min(len(results), os.cpu_count() or 1) or 1
+    with ThreadPoolExecutor(max_workers=savers + 1) as pool:
+        drawing = pool.submit(write_figures, scenario, results, out, formats, worker) if worker else None
+        saving = [pool.submit(save_run, res, out / "runs") for res in results]
+        summaries = [summarize(res) for res in results]
+        # The metrics table as ``psmc-sim run`` prints it, every column, for spreadsheets and pandas.
+        write_text(out / METRICS_CSV, to_csv(rows_from_summaries(scenario.name, summaries)))
+        figures = drawing.result() if drawing is not None else write_figures(scenario, results, out, formats)
+        run_files = [f.result() for f in saving]
     written = {*run_files, *figures, out / METRICS_CSV}
     for stale in set(previous) - written:
         if stale.is_file() and not stale.is_symlink():

@@ -73,6 +73,7 @@ from psmc_sim.results.run import SERIES, RunResult, save_run
 from psmc_sim.scenario.parse import CONTROLLER_TYPES, Scenario, ScenarioError, load_scenario, parse_scenario
 from psmc_sim.sim.loop import simulate_many
 from psmc_sim.viz.style import LINE_STYLES, run_color
+from psmc_sim.workflows.defaults import DEFAULT_CHUNK, PLOT_METRICS
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -102,16 +103,11 @@ __all__ = [
     "write_sweep",
 ]
 
-#: Runs simulated together per chunk. A sweep of 1000 runs of 10 s in chunks of 64 peaks at
-#: 0.6-0.8 GB resident (measured by ``psmc-sim bench --parts memory``); each run in a chunk adds about 3 MB.
-DEFAULT_CHUNK = 64
 #: Most runs (points x controllers) a sweep may have unless ``max_runs`` (``--max-runs``) allows
 #: more: every point is validated and held before the first run, about 3 ms and 10 kB each.
 MAX_RUNS = 100_000
 #: Most values one axis may have (``COUNT`` of ``START:STOP:COUNT``), whatever ``max_runs`` is.
 MAX_AXIS_VALUES = 1_000_000
-#: Metrics drawn against the first axis, one figure each.
-PLOT_METRICS = ("overshoot_deg", "settling_s", "rms_err_deg", "sat_s", "peak_speed_dps", "resume_tau_s")
 #: Bare parameter names, the union of :data:`psmc_sim.scenario.parse.CONTROLLER_TYPES` in file order.
 CONTROLLER_PARAMS: tuple[str, ...] = tuple(dict.fromkeys(p for ps in CONTROLLER_TYPES.values() for p in ps))
 

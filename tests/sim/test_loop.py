@@ -64,6 +64,36 @@ def test_batched_equals_one_at_a_time_bit_for_bit(write_scenario):
             np.testing.assert_array_equal(getattr(alone, name), getattr(res, name), err_msg=f"{res.label}.{name}")
 
 
+
+def test_mjpid_beside_the_loop_equals_each_run_alone_in_the_order_given(write_scenario):
+    """MJ-PID's rollouts run on a thread beside the shared loop: same series, same order as alone."""
+    text = (
+        HEAD
+        + 'duration = 0.4\n[[segments]]\nkind = "step"\nt = 0.1\njoints = ["S", "L", "U"]\nby = [10.0, -10.0, 10.0]\n'
+        + '[[controllers]]\ntype = "MJ-PID"\n'
+        + ALL
+        + '[[controllers]]\ntype = "MJ-PID"\nlabel = "element"\nactuator = "element"\n'
+    )
+    sc = load_scenario(write_scenario(text))
+    together = simulate(sc)
+    assert [r.label for r in together] == [c.label for c in sc.controllers]
+    for spec, res in zip(sc.controllers, together, strict=True):
+        (alone,) = simulate_many([(sc, spec)])
+        for name in ("p", "f", "applied", "v"):
+            np.testing.assert_array_equal(getattr(alone, name), getattr(res, name), err_msg=f"{res.label}.{name}")
+
+
+def test_an_error_of_the_mjpid_thread_reaches_the_caller(write_scenario, monkeypatch):
+    from psmc_sim.sim import loop
+
+    def broken(runs, nthread=0):
+        raise MemoryError("rollout buffers")
+
+    monkeypatch.setitem(loop._OWN_PATHS, "mujoco-pid", broken)
+    sc = load_scenario(write_scenario(HEAD + 'duration = 0.1\n[[controllers]]\ntype = "MJ-PID"\n' + ALL))
+    with pytest.raises(MemoryError, match="rollout buffers"):
+        simulate(sc)
+
 def test_a_diverging_run_is_marked_and_the_others_finish(write_scenario):
     text = (
         HEAD
