@@ -21,7 +21,10 @@
 <mujoco model="motoman_upj">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.001" integrator="implicitfast"/>
+  <!-- Constraint solver PGS, not the default Newton: on this arm (six joints, six friction rows,
+       few contacts) it gives the same verdicts, holds and breaks away as Newton does, and a
+       chattering controller (ideal SMC) costs 1.4x a bare step instead of 2.7x. README step 15. -->
+  <option timestep="0.001" integrator="implicitfast" solver="PGS"/>
 
   <default>
     <default class="upj">

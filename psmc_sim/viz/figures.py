@@ -38,10 +38,10 @@ __all__ = ["FIGURE_DPI", "envelope", "plot_runs", "save_figure", "warm_up", "wri
 #: The resolution [dots per inch] figures are saved at.
 FIGURE_DPI = 120
 
-#: Fixed margins [in]: left of each column (two-line y label and tick labels), right, top (title;
-#: with a zoom column also its title), bottom (tick labels and x label), one legend row, gap
-#: between rows.
-_LEFT, _RIGHT, _TOP, _TOP_ZOOM, _BOTTOM, _LEGEND_ROW, _ROW_GAP = 1.0, 0.2, 0.45, 0.65, 0.55, 0.26, 0.12
+#: Fixed margins [in]: left of the first column and between columns (two-line y label and tick
+#: labels up to six characters), right, top (title; with a zoom column also its title), bottom
+#: (tick labels and x label), one legend row, gap between rows.
+_LEFT, _GAP, _RIGHT, _TOP, _TOP_ZOOM, _BOTTOM, _LEGEND_ROW, _ROW_GAP = 1.0, 1.15, 0.2, 0.45, 0.65, 0.55, 0.26, 0.12
 _LEGEND_COLUMNS = 6
 
 
@@ -140,11 +140,11 @@ def plot_runs(
     fig = _figure((width, height))
     top = _TOP_ZOOM if zoom is not None else _TOP
     bottom = _BOTTOM + _LEGEND_ROW * legend_rows
-    axes_w = (width - ncol * _LEFT - _RIGHT) / ncol
+    axes_w = (width - _LEFT - (ncol - 1) * _GAP - _RIGHT) / ncol
     axes_h = (height - top - bottom - (nrow - 1) * _ROW_GAP) / nrow
     axes = fig.subplots(nrow, ncol, squeeze=False, gridspec_kw={
         "left": _LEFT / width, "right": 1 - _RIGHT / width, "top": 1 - top / height, "bottom": bottom / height,
-        "wspace": _LEFT / axes_w, "hspace": _ROW_GAP / axes_h,
+        "wspace": _GAP / axes_w, "hspace": _ROW_GAP / axes_h,
     })  # fmt: skip
     columns = None if dpi is None else max(1, round(axes_w * dpi))
     if window is not None:
@@ -177,7 +177,7 @@ def plot_runs(
         for ax in (ax_p, ax_f):
             ax.grid(True, lw=0.4, alpha=0.6)
         if zoom is not None:
-            _zoom_error(axes[r, 2], results, j, zoom, name, columns)
+            _zoom_error(axes[r, 2], results, j, zoom, name, columns, titled=r == 0)
     for r in range(nrow - 1):  # time axes shared by column: the zoom has its own
         for col in range(ncol):
             axes[r, col].sharex(axes[-1, col])
@@ -193,16 +193,27 @@ def plot_runs(
 
 
 def _zoom_error(
-    ax: Axes, results: Sequence[RunResult], j: int, zoom: tuple[float, float], name: str, columns: int | None
+    ax: Axes,
+    results: Sequence[RunResult],
+    j: int,
+    zoom: tuple[float, float],
+    name: str,
+    columns: int | None,
+    *,
+    titled: bool,
 ) -> None:
-    """The error ``p_d - p`` [deg] of joint ``j`` in the time range ``zoom`` [s], every run, zero marked."""
+    """The error ``p_d - p`` [deg] of joint ``j`` in the time range ``zoom`` [s], every run, zero marked.
+
+    ``titled``: the column's title (the window, the same on every row) goes on its first axes.
+    """
     for n, res in enumerate(results):
         m = (res.t >= zoom[0]) & (res.t <= zoom[1])
         _plot(ax, res.t[m], deg(res.e[m, j]), columns, color=run_color(n), lw=1.3, label=res.label)
     ax.axhline(0.0, color="0.6", lw=1.0)
     ax.set_xlim(*zoom)
     ax.set_ylabel(f"joint {j + 1} ({name})\nerror $p_d - p$ [deg]")
-    ax.set_title(f"steady window {zoom[0]:g}-{zoom[1]:g} s (zoom)", fontsize=9)
+    if titled:
+        ax.set_title(f"steady window {zoom[0]:g}-{zoom[1]:g} s (zoom)", fontsize=9)
     ax.grid(True, lw=0.4, alpha=0.6)
 
 

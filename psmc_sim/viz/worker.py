@@ -35,8 +35,9 @@ if TYPE_CHECKING:
 
 __all__ = ["FigureWorker", "figure_worker"]
 
-#: The package root the child must import psmc_sim from: the parent's own.
-_ROOT = str(Path(__file__).resolve().parents[2])
+#: The package the child must run: the parent's own (a different copy found first on the
+#: child's path, e.g. a checkout in its working folder, makes it decline the job).
+_PACKAGE = str(Path(__file__).resolve().parents[1])
 
 
 def _command() -> list[str]:
@@ -69,8 +70,8 @@ class FigureWorker:
             return None
         self._used = True
         job = {
-            "results": list(results), "out": str(out), "name": name, "formats": list(formats),
-            "joints": None if joints is None else list(joints), "title": title,
+            "package": _PACKAGE, "results": list(results), "out": str(out), "name": name,
+            "formats": list(formats), "joints": None if joints is None else list(joints), "title": title,
         }  # fmt: skip
         proc = self._proc
         assert proc.stdin is not None and proc.stdout is not None
@@ -78,8 +79,8 @@ class FigureWorker:
             pickle.dump(job, proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
             proc.stdin.close()
             answer = pickle.load(proc.stdout)
-        except (OSError, EOFError, pickle.PickleError, ValueError, AttributeError, TypeError):
-            return None  # the child died, or the job could not be sent: draw in this process
+        except Exception:  # whatever went wrong, this process draws instead
+            return None  # the child died, answered garbage, or the job could not be sent
         finally:
             self.close()
         if not (isinstance(answer, tuple) and len(answer) == 2 and answer[0] == "ok"):
@@ -109,16 +110,8 @@ def figure_worker() -> Iterator[FigureWorker | None]:
 
     On an exception (an interrupt included) the child is killed at once.
     """
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (_ROOT, env.get("PYTHONPATH", "")) if p)
     try:
-        proc = subprocess.Popen(
-            _command(),
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            env=env,
-            close_fds=True,
-        )
+        proc = subprocess.Popen(_command(), stdin=subprocess.PIPE, stdout=subprocess.PIPE, close_fds=True)
     except OSError:
         yield None
         return
@@ -142,6 +135,10 @@ def _serve(stdin: Any, stdout: Any) -> int:
         job = pickle.load(stdin)
     except EOFError:
         return 0  # the parent had no job for us
+    if job.get("package") != _PACKAGE:  # another copy of psmc_sim than the parent's: decline
+        pickle.dump(("error", f"psmc_sim at {_PACKAGE}, not {job.get('package')}"), stdout)
+        stdout.flush()
+        return 0
     try:
         paths = write_run_figures(
             job["results"], Path(job["out"]), job["name"], job["formats"], job["joints"], job["title"]

@@ -160,7 +160,7 @@ def write_scenario_results(
     # draws from the start and a thread here waits for it.
     savers = min(len(results), os.cpu_count() or 1) or 1
     with ThreadPoolExecutor(max_workers=savers + 1) as pool:
-        drawing = pool.submit(write_figures, scenario, results, out, formats, worker) if worker else None
+        drawing = None if worker is None else pool.submit(write_figures, scenario, results, out, formats, worker)
         saving = [pool.submit(save_run, res, out / "runs") for res in results]
         summaries = [summarize(res) for res in results]
         # The metrics table as ``psmc-sim run`` prints it, every column, for spreadsheets and pandas.

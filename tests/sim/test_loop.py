@@ -64,7 +64,6 @@ def test_batched_equals_one_at_a_time_bit_for_bit(write_scenario):
             np.testing.assert_array_equal(getattr(alone, name), getattr(res, name), err_msg=f"{res.label}.{name}")
 
 
-
 def test_mjpid_beside_the_loop_equals_each_run_alone_in_the_order_given(write_scenario):
     """MJ-PID's rollouts run on a thread beside the shared loop: same series, same order as alone."""
     text = (
@@ -93,6 +92,7 @@ def test_an_error_of_the_mjpid_thread_reaches_the_caller(write_scenario, monkeyp
     sc = load_scenario(write_scenario(HEAD + 'duration = 0.1\n[[controllers]]\ntype = "MJ-PID"\n' + ALL))
     with pytest.raises(MemoryError, match="rollout buffers"):
         simulate(sc)
+
 
 def test_a_diverging_run_is_marked_and_the_others_finish(write_scenario):
     text = (

@@ -87,3 +87,12 @@ def test_a_worker_without_a_job_or_left_by_an_error_is_stopped_at_once() -> None
     assert proc.returncode is not None
     # killed, not waited for: the child would need about half a second to import matplotlib
     assert time.perf_counter() - t0 < 5.0
+
+
+def test_a_child_that_imports_another_copy_of_psmc_sim_declines(tmp_path, monkeypatch, scenario) -> None:
+    monkeypatch.setattr(worker_mod, "_PACKAGE", str(tmp_path / "elsewhere" / "psmc_sim"))
+    runs = _runs()
+    with worker_mod.figure_worker() as worker:
+        assert worker is not None
+        assert worker.draw(runs, tmp_path / "w", "case", ("png",), (0, 1, 2), "case") is None
+        assert not (tmp_path / "w" / "case.png").exists(), "the child drew nothing"

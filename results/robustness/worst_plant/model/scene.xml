@@ -1,7 +1,7 @@
 <mujoco model="motoman_upj scene">
   <compiler angle="radian"/>
 
-  <option timestep="0.001" integrator="implicitfast"/>
+  <option timestep="0.001" integrator="implicitfast" solver="PGS"/>
 
   <size nkey="4"/>
 
