@@ -470,27 +470,35 @@ def _simulate_with_own_paths(runs, entries, own, progress, nthread, engine) -> l
     The own paths run on a thread beside the shared loop: MJ-PID's rollouts are MuJoCo's C
     (no GIL) and proceed while the shared loop's first block loads the compiled kernel (Python,
     the GIL). Neither reads the other's state, so the series are those of one after the other.
-    The thread is a daemon: an interrupt of the loop does not wait for a rollout to end.
+    On an interrupt or error here the thread is asked to stop and waited for (one rollout
+    stretch at most): nothing of MuJoCo's keeps running when the caller moves on or exits.
     """
     rest = [i for i in range(len(runs)) if i not in set(own)]
     by_engine: dict[str, list[int]] = {}
     for i in own:  # the runs of one own path step together (MJ-PID: one batched rollout)
         by_engine.setdefault(entries[i].engines[0], []).append(i)
     box: dict[str, Any] = {}
+    stop = threading.Event()
 
     def own_paths() -> None:
         try:
             out: dict[int, RunResult] = {}
             for name, idx in by_engine.items():
-                out |= dict(zip(idx, _OWN_PATHS[name]([runs[i] for i in idx], nthread=nthread), strict=True))
+                got = _OWN_PATHS[name]([runs[i] for i in idx], nthread=nthread, stop=stop)
+                out |= dict(zip(idx, got, strict=True))
             box["out"] = out
         except BaseException as exc:  # raised in the caller's thread below
             box["error"] = exc
 
-    thread = threading.Thread(target=own_paths, name="psmc-sim own paths", daemon=True)
+    thread = threading.Thread(target=own_paths, name="psmc-sim own paths")
     thread.start()
-    done = _simulate_loop([runs[i] for i in rest], progress, nthread, engine) if rest else []
-    thread.join()
+    try:
+        done = _simulate_loop([runs[i] for i in rest], progress, nthread, engine) if rest else []
+        thread.join()
+    except BaseException:
+        stop.set()
+        thread.join()
+        raise
     if "error" in box:
         raise box["error"]
     out = dict(zip(rest, done, strict=True)) | box["out"]
@@ -812,8 +820,10 @@ def _run_threads(shares, starts, block, Nmax, bundles, plan, rec, progress, tota
                 return
 
     pool = ThreadPoolExecutor(max_workers=workers)
-    futures = [pool.submit(work, w) for w in range(workers)]
+    futures: list[concurrent.futures.Future[None]] = []
     try:
+        for w in range(workers):  # inside the try: an interrupt between two submits stops the first
+            futures.append(pool.submit(work, w))
         while not all(f.done() for f in futures):
             concurrent.futures.wait(futures, timeout=0.1)
             if progress is not None:

@@ -38,6 +38,7 @@ from __future__ import annotations
 import copy
 import itertools
 import math
+import threading
 from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple
 
@@ -46,7 +47,7 @@ import numpy as np
 from mujoco import batch as mj_batch
 
 from psmc_sim.arm.model import GAIN_NAMES, Arm
-from psmc_sim.errors import InputError
+from psmc_sim.errors import InputError, PsmcSimError
 from psmc_sim.results.run import RunResult
 from psmc_sim.scenario.spec import ControllerSpec, Scenario
 from psmc_sim.scenario.trajectory import desired
@@ -64,7 +65,9 @@ from psmc_sim.sim.outcome import (
 __all__ = [
     "ACTUATORS",
     "PLUGIN",
+    "STRETCH",
     "MjPidError",
+    "StoppedError",
     "instance_name",
     "pid_model",
     "simulate_mjpid",
@@ -79,8 +82,17 @@ PLUGIN = "mujoco.pid"
 ACTUATORS = ("plugin", "element")
 
 
+#: Longest stretch [samples] of one batched rollout: the runs check for a stop request between
+#: stretches (the batch carries the state across, so where they split does not change a bit).
+STRETCH = 1000
+
+
 class MjPidError(InputError):
     """Gains, options or a scenario that MuJoCo's PID actuator cannot be built or run with."""
+
+
+class StoppedError(PsmcSimError):
+    """MJ-PID runs ended early because their caller asked them to stop (an interrupt)."""
 
 
 def instance_name(joint: str) -> str:
@@ -290,7 +302,9 @@ def simulate_mjpid_reference(scenario: Scenario, spec: ControllerSpec) -> RunRes
     return _result(scenario, spec, scenario.arm, prep.t, prep.inputs, rec, prep.gains["F"], prep.meta)
 
 
-def simulate_mjpid_many(runs: Sequence[tuple[Scenario, ControllerSpec]], *, nthread: int = 0) -> list[RunResult]:
+def simulate_mjpid_many(
+    runs: Sequence[tuple[Scenario, ControllerSpec]], *, nthread: int = 0, stop: threading.Event | None = None
+) -> list[RunResult]:
     """Many MJ-PID runs, stepped together by ``mujoco.batch`` (C, on a thread pool, no GIL).
 
     The setpoint schedule of an MJ-PID run is known before it starts, so the runs are open
@@ -310,12 +324,15 @@ def simulate_mjpid_many(runs: Sequence[tuple[Scenario, ControllerSpec]], *, nthr
             models have the same layout (variant, integral states, substeps per sample; with
             the plugin, the same gains) share one batch.
         nthread: Threads of the batch (0: one per core).
+        stop: Checked between stretches (at most :data:`STRETCH` samples long): once set, the
+            runs end with :class:`StoppedError` (the caller was interrupted).
 
     Returns:
         One :class:`RunResult` per run, in the order given (see :func:`simulate_mjpid`).
 
     Raises:
         MjPidError: as :func:`simulate_mjpid`, for the first run that has the problem.
+        StoppedError: ``stop`` was set.
     """
     preps = [_prepare(sc, spec, share_model=True) for sc, spec in runs]
     recs: list[_Rec | None] = [None] * len(preps)
@@ -331,7 +348,7 @@ def simulate_mjpid_many(runs: Sequence[tuple[Scenario, ControllerSpec]], *, nthr
         key = (id(sc.arm), preps[i].actuator, config, nsub, m.na, m.npluginstate, tuple(m.actuator_actnum))
         groups.setdefault(key, []).append(i)
     for members in groups.values():
-        done = _run_batch([runs[i][0] for i in members], [preps[i] for i in members], nthread)
+        done = _run_batch([runs[i][0] for i in members], [preps[i] for i in members], nthread, stop)
         for i, rec in zip(members, done, strict=True):
             recs[i] = rec
     out = []
@@ -524,7 +541,9 @@ def _change_points(inputs: _Inputs, N: int) -> set[int]:
     return pts
 
 
-def _run_batch(scenarios: list[Scenario], preps: list[_Prep], nthread: int) -> list[_Rec]:
+def _run_batch(
+    scenarios: list[Scenario], preps: list[_Prep], nthread: int, stop: threading.Event | None = None
+) -> list[_Rec]:
     """Runs of one model layout through ``mujoco.batch``: see :func:`simulate_mjpid_many`."""
     arm = scenarios[0].arm
     qadr, dadr = arm.qpos_adr, arm.dof_adr
@@ -563,8 +582,13 @@ def _run_batch(scenarios: list[Scenario], preps: list[_Prep], nthread: int) -> l
     A = np.zeros((nsim, Nmax, max(na, 1)))
     applied = np.full((nsim, Nmax, n), np.nan)
     tend = np.full((nsim, Nmax), np.nan)  # the clock after each sample's substeps [s]
-    cuts = sorted({0, *Ns.tolist(), *(k for prep in preps for k in _change_points(prep.inputs, prep.t.size))})
+    cuts = sorted({
+        0, *Ns.tolist(), *range(STRETCH, Nmax, STRETCH),  # a stop request waits one stretch at most
+        *(k for prep in preps for k in _change_points(prep.inputs, prep.t.size)),
+    })  # fmt: skip
     for k0, k1 in itertools.pairwise(cuts):
+        if stop is not None and stop.is_set():
+            raise StoppedError("MJ-PID runs stopped: the caller was interrupted")
         ids = np.flatnonzero(Ns > k0)
         rows = _rows(ids)
         for i in ids.tolist():

@@ -9,18 +9,17 @@ invisible on the angle axis, can be read.
 
 Cost: a figure is drawn once. The margins are fixed in inches (the layout is the same grid for
 every scenario, so nothing needs measuring) instead of matplotlib's constrained layout, which
-draws every text an extra time to measure it; and for a raster format the lines are reduced to
-what the pixels can show, each pixel column's minimum and maximum (:func:`envelope`): every
-extreme, so every overshoot and every chattering band, is kept. A vector format (SVG) gets every
-sample.
+draws every text an extra time to measure it. Every sample is drawn (reducing the lines to each
+pixel column's extremes was measured: no faster, and not the same pixels).
 """
 
 from __future__ import annotations
 
+import io
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -33,7 +32,16 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["FIGURE_DPI", "envelope", "plot_runs", "save_figure", "warm_up", "write_run_figures"]
+__all__ = [
+    "FIGURE_DPI",
+    "figure_bytes",
+    "plot_runs",
+    "render_run_figures",
+    "save_figure",
+    "warm_up",
+    "write_files",
+    "write_run_figures",
+]
 
 #: The resolution [dots per inch] figures are saved at.
 FIGURE_DPI = 120
@@ -61,47 +69,6 @@ def _figure(figsize: tuple[float, float]) -> Figure:
     return fig
 
 
-def envelope(t: np.ndarray, y: np.ndarray, columns: int) -> tuple[np.ndarray, np.ndarray]:
-    """The samples of ``y(t)`` a line ``columns`` pixels wide can show: each column's minimum and maximum.
-
-    The samples are split into ``columns`` runs of equal length; of each run the samples at its
-    minimum and its maximum are kept, in time order, with the first and the last sample. The
-    line drawn through them covers the same pixels as the line through every sample (each
-    column spans the same range), so peaks, overshoots and chattering bands look the same.
-    A NaN in a run is kept (the line keeps its gap). Nothing is reduced when there are fewer
-    than four samples per column.
-
-    Args:
-        t: Sample times, increasing, shape ``(n,)``.
-        y: Values, shape ``(n,)``.
-        columns: Pixel columns the line spans.
-    """
-    n = t.size
-    if columns < 1 or n < 4 * columns:
-        return t, y
-    k = -(-n // columns)  # samples per column (the last column may be short)
-    full = n // k * k
-    blocks = y[:full].reshape(-1, k)
-    starts = np.arange(0, full, k)
-    with np.errstate(invalid="ignore"):
-        keep = np.concatenate([starts + np.argmin(blocks, axis=1), starts + np.argmax(blocks, axis=1)])
-    keep = np.unique(np.concatenate([keep, [0, n - 1], np.arange(full, n)]))
-    return t[keep], y[keep]
-
-
-def _plot(ax: Axes, t: np.ndarray, y: np.ndarray, columns: int | None, **kw: Any) -> None:
-    """``ax.plot(t, y)``, reduced to the extremes of ``columns`` pixel columns (every sample if None).
-
-    An axes whose time range was set narrower than the data (``window``) gets as many columns
-    per second as it shows.
-    """
-    if columns is not None and t.size > 1:
-        span = float(np.ptp(t))
-        shown = float(np.ptp(ax.get_xlim())) if not ax.get_autoscalex_on() else span
-        t, y = envelope(t, y, int(columns * max(1.0, span / max(shown, 1e-12))))
-    ax.plot(t, y, **kw)
-
-
 def plot_runs(
     results: Sequence[RunResult],
     joints: Sequence[int] | None = None,
@@ -109,7 +76,6 @@ def plot_runs(
     title: str = "",
     window: tuple[float, float] | None = None,
     zoom: tuple[float, float] | None = None,
-    dpi: float | None = None,
 ) -> Figure:
     """Angle and torque against time for each joint, all runs overlaid.
 
@@ -120,9 +86,6 @@ def plot_runs(
         window: Time range [s] to show (default: the whole run).
         zoom: Time range [s] of a third column showing the error ``p_d - p`` [deg] (default: the
             run's steady window ``meta["steady"]``, if it has one; none otherwise).
-        dpi: The resolution [dots per inch] the figure will be saved at: lines are reduced to
-            each pixel column's extremes (:func:`envelope`). None (the default) draws every
-            sample, as a vector format needs.
 
     Returns:
         The figure (not shown; save it with :func:`save_figure`).
@@ -146,21 +109,20 @@ def plot_runs(
         "left": _LEFT / width, "right": 1 - _RIGHT / width, "top": 1 - top / height, "bottom": bottom / height,
         "wspace": _GAP / axes_w, "hspace": _ROW_GAP / axes_h,
     })  # fmt: skip
-    columns = None if dpi is None else max(1, round(axes_w * dpi))
     if window is not None:
         for ax in axes[:, :2].flat:
             ax.set_xlim(*window)
     for r, j in enumerate(joints):
         ax_p, ax_f = axes[r, 0], axes[r, 1]
         name = first.joint_names[j]
-        _plot(ax_p, first.t, deg(first.p_d[:, j]), columns, color="0.6", lw=5, alpha=0.6,
-              label="desired $p_d$", solid_capstyle="butt")  # fmt: skip
+        ax_p.plot(first.t, deg(first.p_d[:, j]), color="0.6", lw=5, alpha=0.6,
+                  label="desired $p_d$", solid_capstyle="butt")  # fmt: skip
         for n, res in enumerate(results):
             c = run_color(n)
             # A run that diverged while settling has no samples: it keeps its legend entry.
             label = res.label if res.t.size else f"{res.label} (diverged before t = 0: no samples)"
-            _plot(ax_p, res.t, deg(res.p[:, j]), columns, color=c, lw=1.3, label=label)
-            _plot(ax_f, res.t, res.f[:, j], columns, color=c, lw=1.0, label=label)
+            ax_p.plot(res.t, deg(res.p[:, j]), color=c, lw=1.3, label=label)
+            ax_f.plot(res.t, res.f[:, j], color=c, lw=1.0, label=label)
             if res.diverged and res.t.size:
                 ax_p.axvline(res.t[-1], color=c, ls=":", lw=1)
         F = float(np.max([res.F[j] for res in results]))
@@ -177,7 +139,7 @@ def plot_runs(
         for ax in (ax_p, ax_f):
             ax.grid(True, lw=0.4, alpha=0.6)
         if zoom is not None:
-            _zoom_error(axes[r, 2], results, j, zoom, name, columns, titled=r == 0)
+            _zoom_error(axes[r, 2], results, j, zoom, name, titled=r == 0)
     for r in range(nrow - 1):  # time axes shared by column: the zoom has its own
         for col in range(ncol):
             axes[r, col].sharex(axes[-1, col])
@@ -198,7 +160,6 @@ def _zoom_error(
     j: int,
     zoom: tuple[float, float],
     name: str,
-    columns: int | None,
     *,
     titled: bool,
 ) -> None:
@@ -208,7 +169,7 @@ def _zoom_error(
     """
     for n, res in enumerate(results):
         m = (res.t >= zoom[0]) & (res.t <= zoom[1])
-        _plot(ax, res.t[m], deg(res.e[m, j]), columns, color=run_color(n), lw=1.3, label=res.label)
+        ax.plot(res.t[m], deg(res.e[m, j]), color=run_color(n), lw=1.3, label=res.label)
     ax.axhline(0.0, color="0.6", lw=1.0)
     ax.set_xlim(*zoom)
     ax.set_ylabel(f"joint {j + 1} ({name})\nerror $p_d - p$ [deg]")
@@ -217,20 +178,57 @@ def _zoom_error(
     ax.grid(True, lw=0.4, alpha=0.6)
 
 
-def save_figure(fig: Figure, path: Path, *, dpi: float = FIGURE_DPI) -> Path:
-    """Save a figure atomically, in the format of the suffix (``.png``, ``.svg``, ``.pdf``); same figure, same bytes."""
-    path = Path(path)
-    fmt = path.suffix.lstrip(".") or "png"
+def figure_bytes(fig: Figure, fmt: str, *, dpi: float = FIGURE_DPI) -> bytes:
+    """The figure as a file's bytes in format ``fmt`` (``png``, ``svg``, ``pdf``); same figure, same bytes.
+
+    No date stamp (SVG, PDF) and SVG ids not salted at random, so that a figure drawn twice
+    (here, or by :mod:`psmc_sim.viz.worker`'s child) is the same file.
+    """
     import matplotlib
 
-    # The same figure gives the same bytes: no date stamp (SVG, PDF), SVG ids not salted at random.
     metadata = {"Date": None} if fmt == "svg" else {"CreationDate": None} if fmt == "pdf" else None
-    with atomic_write(path) as fh, matplotlib.rc_context({"svg.hashsalt": "psmc-sim"}):
-        fig.savefig(fh, format=fmt, dpi=dpi, metadata=metadata)
+    buf = io.BytesIO()
+    with matplotlib.rc_context({"svg.hashsalt": "psmc-sim"}):
+        fig.savefig(buf, format=fmt, dpi=dpi, metadata=metadata)
     plt = sys.modules.get("matplotlib.pyplot")
     if plt is not None:  # a figure made with pyplot (the sweep's) leaves pyplot's list
         plt.close(fig)
+    return buf.getvalue()
+
+
+def save_figure(fig: Figure, path: Path, *, dpi: float = FIGURE_DPI) -> Path:
+    """Save a figure atomically, in the format of the suffix (``.png``, ``.svg``, ``.pdf``): :func:`figure_bytes`."""
+    path = Path(path)
+    data = figure_bytes(fig, path.suffix.lstrip(".") or "png", dpi=dpi)
+    with atomic_write(path) as fh:
+        fh.write(data)
     return path
+
+
+def render_run_figures(
+    results: Sequence[RunResult],
+    name: str,
+    formats: Sequence[str] = ("png",),
+    joints: Sequence[int] | None = None,
+    title: str = "",
+) -> list[tuple[str, bytes]]:
+    """The runs' figure (:func:`plot_runs`) in each format: ``(<name>.<fmt>, the file's bytes)``."""
+    files = []
+    for fmt in formats:
+        fig = plot_runs(results, joints, title=title)
+        files.append((f"{name}.{fmt}", figure_bytes(fig, fmt)))
+    return files
+
+
+def write_files(out: Path, files: Sequence[tuple[str, bytes]]) -> list[Path]:
+    """Write each ``(name, bytes)`` atomically as ``out/<name>``; the paths, in order."""
+    paths = []
+    for file_name, data in files:
+        path = Path(out) / file_name
+        with atomic_write(path) as fh:
+            fh.write(data)
+        paths.append(path)
+    return paths
 
 
 def write_run_figures(
@@ -241,16 +239,8 @@ def write_run_figures(
     joints: Sequence[int] | None = None,
     title: str = "",
 ) -> list[Path]:
-    """Draw the runs' figure (:func:`plot_runs`) once per format and save it as ``out/<name>.<fmt>``.
-
-    A PNG's lines are reduced to its pixels' extremes; an SVG, a vector format one may zoom
-    into, gets every sample.
-    """
-    paths = []
-    for fmt in formats:
-        fig = plot_runs(results, joints, title=title, dpi=FIGURE_DPI if fmt == "png" else None)
-        paths.append(save_figure(fig, Path(out) / f"{name}.{fmt}", dpi=FIGURE_DPI))
-    return paths
+    """Draw the runs' figure once per format (:func:`render_run_figures`) and save it as ``out/<name>.<fmt>``."""
+    return write_files(out, render_run_figures(results, name, formats, joints, title))
 
 
 def warm_up() -> None:

@@ -2,20 +2,24 @@
 
 A fresh ``psmc-sim run`` spends about as long importing matplotlib and drawing its figure
 (0.6-0.7 s on one core) as it spends importing the simulator and simulating, and the run is
-single-threaded for most of that time: the second core waits. :class:`FigureWorker` starts
-``python -m psmc_sim.viz.worker`` before the simulation; the child imports matplotlib and the
-figure code and draws a throw-away text (loading the fonts) while the parent simulates, then
-reads one job on its stdin (the runs, pickled), draws and saves the figures with the same code
-as the parent would (:func:`psmc_sim.viz.figures.write_run_figures`, atomically) and answers on
-its stdout with the paths written.
+single-threaded for most of that time: the second core waits. :func:`figure_worker` starts a
+child Python before the simulation, with the parent's interpreter flags and module search path
+(so it imports the parent's psmc_sim, matplotlib and numpy, never a file of the working folder);
+the child imports matplotlib and the figure code and draws a throw-away text (loading the fonts)
+while the parent simulates, then reads one job on its stdin (the runs, pickled), draws the
+figures with the parent's own code (:func:`psmc_sim.viz.figures.render_run_figures`) and sends
+back each file's bytes. The parent writes the files (atomically, with its own error handling):
+the child never writes into the results folder.
 
-The worker can only make a run faster, never different: if the child cannot be started, dies,
-or answers anything but the paths, the parent draws the figures itself
-(:func:`psmc_sim.workflows.outputs.write_figures`), so an error a user must see (a full disk,
-a permission) is raised by the parent's own drawing, as without the worker. The child ignores
-Ctrl-C (the parent decides what an interrupt means and kills the child on its way out), and
-it exits when its stdin closes, so a parent that is killed leaves nothing running. Its stderr
-is the parent's: a matplotlib warning reaches the user as it would in one process.
+The worker can only make a run faster, never different: the bytes are those the parent would
+draw, and if the child cannot be started, dies, or answers anything but the files, the parent
+draws them itself (:func:`psmc_sim.workflows.outputs.write_figures`). The child runs in a
+process group of its own, so a Ctrl-C at the terminal reaches only the parent, which decides
+what an interrupt means and kills the child on its way out (:meth:`FigureWorker.abort`). A
+parent killed outright closes the child's stdin: an idle child exits at once, a drawing one
+when it has drawn (it cannot write anywhere). Its stderr is the parent's, so a matplotlib
+warning reaches the user as it would in one process; its stdout is moved to stderr too, and the
+answer goes through a descriptor of its own that nothing else writes to.
 """
 
 from __future__ import annotations
@@ -27,7 +31,6 @@ import signal
 import subprocess
 import sys
 from collections.abc import Iterator, Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -35,14 +38,15 @@ if TYPE_CHECKING:
 
 __all__ = ["FigureWorker", "figure_worker"]
 
-#: The package the child must run: the parent's own (a different copy found first on the
-#: child's path, e.g. a checkout in its working folder, makes it decline the job).
-_PACKAGE = str(Path(__file__).resolve().parents[1])
+#: The child's program: the parent's module search path, then the worker module. With ``-P``
+#: the child puts no folder of its own (the working folder) in front of that path.
+_BOOT = "import sys; sys.path[:] = {path!r}; import runpy; runpy.run_module('psmc_sim.viz.worker', run_name='__main__')"
 
 
 def _command() -> list[str]:
-    """The child's command line."""
-    return [sys.executable, "-m", "psmc_sim.viz.worker"]
+    """The child's command line: this interpreter, its flags (``-W``, ``-X``, ``-O``...), the parent's path."""
+    flags: list[str] = subprocess._args_from_interpreter_flags()  # type: ignore[attr-defined]
+    return [sys.executable, *flags, "-P", "-c", _BOOT.format(path=list(sys.path))]
 
 
 class FigureWorker:
@@ -51,27 +55,27 @@ class FigureWorker:
     def __init__(self, proc: subprocess.Popen[bytes]) -> None:
         self._proc = proc
         self._used = False
+        self.aborted = False
 
-    def draw(
+    def render(
         self,
         results: Sequence[RunResult],
-        out: Path,
         name: str,
         formats: Sequence[str],
         joints: Sequence[int] | None,
         title: str,
-    ) -> list[Path] | None:
-        """Have the child draw and save the figures; the paths written, or None if it did not.
+    ) -> list[tuple[str, bytes]] | None:
+        """The figure files the child drew, ``(file name, bytes)`` per format, or None if it did not.
 
-        None means: draw them yourself (the child was used already, could not be reached, died
-        or failed; whatever it did not finish it removed, as :func:`psmc_sim.results.io.atomic_write` does).
+        None means: draw them yourself (the child was used already, was aborted, could not be
+        reached, died or failed).
         """
-        if self._used:
+        if self._used or self.aborted:
             return None
         self._used = True
         job = {
-            "package": _PACKAGE, "results": list(results), "out": str(out), "name": name,
-            "formats": list(formats), "joints": None if joints is None else list(joints), "title": title,
+            "results": list(results), "name": name, "formats": list(formats),
+            "joints": None if joints is None else list(joints), "title": title,
         }  # fmt: skip
         proc = self._proc
         assert proc.stdin is not None and proc.stdout is not None
@@ -85,13 +89,26 @@ class FigureWorker:
             self.close()
         if not (isinstance(answer, tuple) and len(answer) == 2 and answer[0] == "ok"):
             return None
-        return [Path(p) for p in answer[1]]
+        files = answer[1]
+        expected = [f"{name}.{fmt}" for fmt in formats]
+        if not (isinstance(files, list) and [f[0] for f in files] == expected):
+            return None
+        if not all(isinstance(data, bytes) for _, data in files):
+            return None
+        return [(str(f), bytes(data)) for f, data in files]
+
+    def abort(self) -> None:
+        """Kill the child now (the caller is being interrupted): :meth:`render` returns None from here on."""
+        self.aborted = True
+        with contextlib.suppress(OSError):
+            self._proc.kill()
 
     def close(self) -> None:
-        """Stop the child and reap it: killed if it never got a job (it has nothing to save)."""
+        """Stop the child and reap it: killed unless it has its job (then it has only to exit)."""
         proc = self._proc
-        if not self._used:
-            proc.kill()
+        if not self._used or self.aborted:
+            with contextlib.suppress(OSError):
+                proc.kill()
         with contextlib.suppress(OSError):
             if proc.stdin is not None and not proc.stdin.closed:
                 proc.stdin.close()
@@ -111,50 +128,49 @@ def figure_worker() -> Iterator[FigureWorker | None]:
     On an exception (an interrupt included) the child is killed at once.
     """
     try:
-        proc = subprocess.Popen(_command(), stdin=subprocess.PIPE, stdout=subprocess.PIPE, close_fds=True)
-    except OSError:
+        proc = subprocess.Popen(
+            _command(), stdin=subprocess.PIPE, stdout=subprocess.PIPE, close_fds=True, process_group=0
+        )
+    except (OSError, ValueError):
         yield None
         return
     worker = FigureWorker(proc)
     try:
         yield worker
     except BaseException:
-        proc.kill()
+        worker.abort()
         raise
     finally:
         worker.close()
 
 
-def _serve(stdin: Any, stdout: Any) -> int:
-    """The child: warm up, read one job, draw it, answer. Returns the exit status."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what an interrupt means
-    from psmc_sim.viz.figures import warm_up, write_run_figures
+def _serve(stdin: Any, answer_fd: int) -> int:
+    """The child: warm up, read one job, draw it, answer on ``answer_fd``. Returns the exit status."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's (another process group)
+    from psmc_sim.viz.figures import render_run_figures, warm_up
 
     warm_up()  # while the parent simulates: matplotlib imported, fonts loaded, first draw paid for
     try:
         job = pickle.load(stdin)
     except EOFError:
         return 0  # the parent had no job for us
-    if job.get("package") != _PACKAGE:  # another copy of psmc_sim than the parent's: decline
-        pickle.dump(("error", f"psmc_sim at {_PACKAGE}, not {job.get('package')}"), stdout)
-        stdout.flush()
-        return 0
     try:
-        paths = write_run_figures(
-            job["results"], Path(job["out"]), job["name"], job["formats"], job["joints"], job["title"]
-        )
+        files = render_run_figures(job["results"], job["name"], job["formats"], job["joints"], job["title"])
     except Exception as exc:  # the parent draws again and reports what goes wrong
         answer: tuple[str, Any] = ("error", f"{type(exc).__name__}: {exc}")
     else:
-        answer = ("ok", [str(p) for p in paths])
-    pickle.dump(answer, stdout, protocol=pickle.HIGHEST_PROTOCOL)
-    stdout.flush()
+        answer = ("ok", files)
+    with contextlib.suppress(BrokenPipeError), os.fdopen(answer_fd, "wb") as out:
+        pickle.dump(answer, out, protocol=pickle.HIGHEST_PROTOCOL)
     return 0
 
 
 if __name__ == "__main__":
-    status = _serve(sys.stdin.buffer, sys.stdout.buffer)
+    # The answer gets stdout's descriptor for itself; anything printed goes to stderr.
+    _answer_fd = os.dup(sys.stdout.fileno())
+    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
+    status = _serve(sys.stdin.buffer, _answer_fd)
     # At once, without the interpreter's teardown (0.1 s with matplotlib loaded), which the
-    # parent would wait for: the figures are saved (written, synced, renamed) and the answer flushed.
+    # parent would wait for: the answer is written and flushed.
     sys.stderr.flush()
     os._exit(status)

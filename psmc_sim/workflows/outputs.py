@@ -21,15 +21,28 @@ from psmc_sim.results.io import file_record, write_json, write_text
 from psmc_sim.results.run import RunResult, load_run, save_run, slug
 from psmc_sim.results.store import METRICS_FILE, listed_files, provenance
 from psmc_sim.scenario.parse import Scenario, ScenarioError
-from psmc_sim.viz.figures import write_run_figures
+from psmc_sim.viz.figures import write_files, write_run_figures
 
 if TYPE_CHECKING:
     from psmc_sim.viz.worker import FigureWorker
 
-__all__ = ["METRICS_CSV", "check_file_names", "complete_figures", "write_figures", "write_scenario_results"]
+__all__ = [
+    "METRICS_CSV",
+    "check_file_names",
+    "complete_figures",
+    "figure_args",
+    "write_figures",
+    "write_scenario_results",
+]
 
 #: The scenario's metrics table, one row per run and compared joint.
 METRICS_CSV = "metrics.csv"
+
+
+def figure_args(scenario: Scenario) -> tuple[tuple[int, ...] | None, str]:
+    """What the scenario's figure shows: its joints (None: the runs' compared ones) and title."""
+    plot = scenario.plot
+    return (plot.joints if plot else None), (plot.title if plot else scenario.name)
 
 
 def write_figures(
@@ -37,19 +50,16 @@ def write_figures(
     results: Sequence[RunResult],
     out: Path,
     formats: Sequence[str] = ("png",),
-    worker: FigureWorker | None = None,
+    rendered: Sequence[tuple[str, bytes]] | None = None,
 ) -> list[Path]:
     """Write the scenario's figure in each format (``png``, ``svg``) to ``out/<scenario>.<fmt>``.
 
-    With a ``worker`` (:mod:`psmc_sim.viz.worker`) the child process draws them; if it does not,
-    this process does, with the same code.
+    ``rendered``: the files already drawn (by a :mod:`psmc_sim.viz.worker` child, the same bytes
+    this process would draw), written as they are; None: drawn here.
     """
-    plot = scenario.plot
-    joints, title = (plot.joints if plot else None), (plot.title if plot else scenario.name)
-    if worker is not None:
-        paths = worker.draw(results, out, scenario.name, formats, joints, title)
-        if paths is not None:
-            return paths
+    if rendered is not None:
+        return write_files(out, rendered)
+    joints, title = figure_args(scenario)
     return write_run_figures(results, out, scenario.name, formats, joints, title)
 
 
@@ -157,16 +167,22 @@ def write_scenario_results(
         os.replace(out / METRICS_FILE, out / _PREVIOUS)
     # The run files are compressed on worker threads (zlib lets go of the GIL) while this one
     # computes the metrics and draws the figures. With a figure ``worker`` process, the child
-    # draws from the start and a thread here waits for it.
+    # draws from the start (a thread here waits for its bytes) and this thread writes its files.
     savers = min(len(results), os.cpu_count() or 1) or 1
     with ThreadPoolExecutor(max_workers=savers + 1) as pool:
-        drawing = None if worker is None else pool.submit(write_figures, scenario, results, out, formats, worker)
+        drawn = None if worker is None else pool.submit(worker.render, results, scenario.name, formats,
+                                                        *figure_args(scenario))  # fmt: skip
         saving = [pool.submit(save_run, res, out / "runs") for res in results]
-        summaries = [summarize(res) for res in results]
-        # The metrics table as ``psmc-sim run`` prints it, every column, for spreadsheets and pandas.
-        write_text(out / METRICS_CSV, to_csv(rows_from_summaries(scenario.name, summaries)))
-        figures = drawing.result() if drawing is not None else write_figures(scenario, results, out, formats)
-        run_files = [f.result() for f in saving]
+        try:
+            summaries = [summarize(res) for res in results]
+            # The metrics table as ``psmc-sim run`` prints it, every column, for spreadsheets and pandas.
+            write_text(out / METRICS_CSV, to_csv(rows_from_summaries(scenario.name, summaries)))
+            figures = write_figures(scenario, results, out, formats, drawn.result() if drawn is not None else None)
+            run_files = [f.result() for f in saving]
+        except BaseException:
+            if worker is not None:  # a second Ctrl-C does not wait for the child's figure
+                worker.abort()
+            raise
     written = {*run_files, *figures, out / METRICS_CSV}
     for stale in set(previous) - written:
         if stale.is_file() and not stale.is_symlink():

@@ -85,13 +85,32 @@ def test_mjpid_beside_the_loop_equals_each_run_alone_in_the_order_given(write_sc
 def test_an_error_of_the_mjpid_thread_reaches_the_caller(write_scenario, monkeypatch):
     from psmc_sim.sim import loop
 
-    def broken(runs, nthread=0):
+    def broken(runs, nthread=0, stop=None):
         raise MemoryError("rollout buffers")
 
     monkeypatch.setitem(loop._OWN_PATHS, "mujoco-pid", broken)
     sc = load_scenario(write_scenario(HEAD + 'duration = 0.1\n[[controllers]]\ntype = "MJ-PID"\n' + ALL))
     with pytest.raises(MemoryError, match="rollout buffers"):
         simulate(sc)
+
+
+def test_an_interrupt_stops_and_waits_for_the_mjpid_thread(write_scenario, monkeypatch):
+    import threading
+
+    from psmc_sim.sim import loop, mjpid
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt("SIGINT")
+
+    monkeypatch.setattr(loop, "_simulate_loop", interrupted)
+    sc = load_scenario(write_scenario(HEAD + 'duration = 20.0\n[[controllers]]\ntype = "MJ-PID"\n' + ALL))
+    with pytest.raises(KeyboardInterrupt):
+        simulate(sc)
+    assert not [t for t in threading.enumerate() if t.name == "psmc-sim own paths"], "nothing keeps running"
+    stop = threading.Event()
+    stop.set()
+    with pytest.raises(mjpid.StoppedError):
+        mjpid.simulate_mjpid_many([(sc, sc.controllers[0])], stop=stop)
 
 
 def test_a_diverging_run_is_marked_and_the_others_finish(write_scenario):

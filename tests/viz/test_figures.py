@@ -66,36 +66,3 @@ def test_a_run_without_samples_is_drawn_as_a_legend_entry_not_an_error() -> None
     labels = fig.legends[0].get_texts()
     assert any("no samples" in t.get_text() for t in labels), [t.get_text() for t in labels]
     assert np.isfinite(res.F).all()
-
-
-def test_the_envelope_keeps_every_columns_extremes_in_time_order() -> None:
-    from psmc_sim.viz.figures import envelope
-
-    rng = np.random.default_rng(0)
-    n, columns = 7001, 500
-    t = np.arange(n) * T
-    y = np.cumsum(rng.normal(size=n)) + 40 * (np.arange(n) == 1234)  # a one-sample spike
-    te, ye = envelope(t, y, columns)
-    k = -(-n // columns)  # samples per column
-    assert te.size <= 2 * (n // k) + 2 + n % k and te.size < n / 5, te.size
-    assert np.all(np.diff(te) > 0), "time order"
-    assert te[0] == t[0] and te[-1] == t[-1]
-    assert ye.max() == y.max() and ye.min() == y.min(), "the spike and the minimum are kept"
-    for c in range(n // k):  # every column spans the same range as with every sample
-        block = slice(c * k, (c + 1) * k)
-        inside = (te >= t[block][0]) & (te <= t[block][-1])
-        assert ye[inside].max() == y[block].max() and ye[inside].min() == y[block].min(), c
-    same_t, _ = envelope(t[:1000], y[:1000], columns)
-    assert same_t.size == 1000, "fewer than four samples per column: nothing reduced"
-    y_nan = y.copy()
-    y_nan[4000] = np.nan
-    assert np.isnan(envelope(t, y_nan, columns)[1]).any(), "a gap stays a gap"
-
-
-def test_a_raster_figure_draws_fewer_points_a_vector_one_every_sample() -> None:
-    runs = [_run("x", 0.0, {"power_cuts": []})]
-    every = plot_runs(runs).axes[0].get_lines()[1]
-    fewer = plot_runs(runs, dpi=40).axes[0].get_lines()[1]
-    assert every.get_xdata().size == 2000
-    assert fewer.get_xdata().size < 2000
-    assert fewer.get_ydata().max() == every.get_ydata().max() and fewer.get_ydata().min() == every.get_ydata().min()

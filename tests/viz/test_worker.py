@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 
@@ -11,7 +12,7 @@ import pytest
 from psmc_sim.results.run import RunResult
 from psmc_sim.scenario.parse import scenario_from_dict
 from psmc_sim.viz import worker as worker_mod
-from psmc_sim.viz.figures import write_run_figures
+from psmc_sim.viz.figures import render_run_figures, write_run_figures
 from psmc_sim.workflows.outputs import write_figures
 
 
@@ -39,14 +40,17 @@ def scenario():
 
 def test_the_workers_figures_are_byte_identical_to_this_process(tmp_path, scenario) -> None:
     runs = _runs()
-    here = write_run_figures(runs, tmp_path / "here", "case", ("png", "svg"), (0, 1, 2), "case")
+    here = render_run_figures(runs, "case", ("png", "svg"), (0, 1, 2), "case")
     with worker_mod.figure_worker() as worker:
         assert worker is not None
-        there = write_figures(scenario, runs, tmp_path / "there", ("png", "svg"), worker)
-        assert worker.draw(runs, tmp_path / "again", "case", ("png",), (0, 1, 2), "case") is None, "one job per worker"
-    assert [p.name for p in there] == ["case.png", "case.svg"]
-    for a, b in zip(here, there, strict=True):
-        assert a.read_bytes() == b.read_bytes(), f"{b.name} differs from the one drawn in this process"
+        there = worker.render(runs, "case", ("png", "svg"), (0, 1, 2), "case")
+        assert there is not None, "the child drew them (not the fallback)"
+        assert worker.render(runs, "case", ("png",), (0, 1, 2), "case") is None, "one job per worker"
+    assert [name for name, _ in there] == ["case.png", "case.svg"]
+    for (name, a), (_, b) in zip(here, there, strict=True):
+        assert a == b, f"{name} differs from the one drawn in this process"
+    paths = write_figures(scenario, runs, tmp_path, ("png", "svg"), there)
+    assert [p.read_bytes() for p in paths] == [b for _, b in here], "written as sent"
 
 
 @pytest.mark.parametrize(
@@ -55,6 +59,7 @@ def test_the_workers_figures_are_byte_identical_to_this_process(tmp_path, scenar
         "import sys; sys.exit(3)",  # dies at once
         "import sys; sys.stdin.buffer.read(); sys.exit(0)",  # reads the job, answers nothing
         "import pickle, sys; sys.stdin.buffer.read(); pickle.dump(('ok',), sys.stdout.buffer)",  # nonsense
+        "import pickle, sys; sys.stdin.buffer.read(); pickle.dump(('ok', [('x.png', b'')]), sys.stdout.buffer)",
         "import pickle, sys; sys.stdin.buffer.read(); pickle.dump(('error', 'x'), sys.stdout.buffer)",  # failed
     ],
 )
@@ -63,7 +68,8 @@ def test_a_worker_that_fails_leaves_the_drawing_to_this_process(tmp_path, monkey
     runs = _runs()
     with worker_mod.figure_worker() as worker:
         assert worker is not None
-        (path,) = write_figures(scenario, runs, tmp_path, ("png",), worker)
+        assert worker.render(runs, "case", ("png",), (0, 1, 2), "case") is None
+    (path,) = write_figures(scenario, runs, tmp_path, ("png",), None)
     expected = write_run_figures(runs, tmp_path / "ref", "case", ("png",), (0, 1, 2), "case")[0]
     assert path == tmp_path / "case.png" and path.read_bytes() == expected.read_bytes()
 
@@ -84,15 +90,25 @@ def test_a_worker_without_a_job_or_left_by_an_error_is_stopped_at_once() -> None
         assert worker is not None
         proc = worker._proc
         raise KeyboardInterrupt
-    assert proc.returncode is not None
+    assert proc.returncode is not None and worker.aborted
+    assert worker.render(_runs(), "case", ("png",), None, "case") is None, "an aborted worker draws nothing"
     # killed, not waited for: the child would need about half a second to import matplotlib
     assert time.perf_counter() - t0 < 5.0
 
 
-def test_a_child_that_imports_another_copy_of_psmc_sim_declines(tmp_path, monkeypatch, scenario) -> None:
-    monkeypatch.setattr(worker_mod, "_PACKAGE", str(tmp_path / "elsewhere" / "psmc_sim"))
-    runs = _runs()
+def test_the_child_imports_nothing_from_the_working_folder(tmp_path, monkeypatch) -> None:
+    """A ``pickle.py`` or a ``psmc_sim/`` in the folder one runs from is not what the child imports."""
+    (tmp_path / "pickle.py").write_text("raise SystemExit('the working folder was imported')\n")
+    (tmp_path / "psmc_sim").mkdir()
+    (tmp_path / "psmc_sim" / "__init__.py").write_text("raise SystemExit('the working folder was imported')\n")
+    monkeypatch.chdir(tmp_path)
     with worker_mod.figure_worker() as worker:
         assert worker is not None
-        assert worker.draw(runs, tmp_path / "w", "case", ("png",), (0, 1, 2), "case") is None
-        assert not (tmp_path / "w" / "case.png").exists(), "the child drew nothing"
+        assert worker.render(_runs(), "case", ("png",), (0, 1, 2), "case") is not None
+
+
+def test_the_child_is_in_a_process_group_of_its_own() -> None:
+    """A Ctrl-C at the terminal goes to the foreground group: the parent's, not the child's."""
+    with worker_mod.figure_worker() as worker:
+        assert worker is not None
+        assert os.getpgid(worker._proc.pid) != os.getpgid(0)
