@@ -457,11 +457,32 @@ def simulate_many(
     check_size(runs)  # before anything is allocated: the whole series of every run is held in memory
     entries = [registry.get(spec.type) for _, spec in runs]
     own = [i for i, e in enumerate(entries) if not e.in_loop]
-    if own:
-        results = _simulate_with_own_paths(runs, entries, own, progress, nthread, engine)
-    else:
-        results = _simulate_loop(runs, progress, nthread, engine)
+    try:
+        if own:
+            results = _simulate_with_own_paths(runs, entries, own, progress, nthread, engine)
+        else:
+            results = _simulate_loop(runs, progress, nthread, engine)
+    except BaseException:
+        MujocoWarnings.drain()  # this call's warnings are not the next one's
+        raise
     return MujocoWarnings.attach(results, runs[0][0].settle, runs[0][0].control_period)
+
+
+def _wait_through_interrupts(wait: Callable[[], object]) -> None:
+    """Call ``wait()`` until it returns, whatever interrupts arrive meanwhile; then re-raise the last.
+
+    For joining threads that run MuJoCo's C on memory the caller owns: leaving early (a second
+    Ctrl-C) would free that memory while they still step it.
+    """
+    pending: BaseException | None = None
+    while True:
+        try:
+            wait()
+            break
+        except (KeyboardInterrupt, SystemExit) as exc:  # SystemExit: a signal handler's
+            pending = exc
+    if pending is not None:
+        raise pending
 
 
 def _simulate_with_own_paths(runs, entries, own, progress, nthread, engine) -> list[RunResult]:
@@ -497,7 +518,7 @@ def _simulate_with_own_paths(runs, entries, own, progress, nthread, engine) -> l
         thread.join()
     except BaseException:
         stop.set()
-        thread.join()
+        _wait_through_interrupts(thread.join)
         raise
     if "error" in box:
         raise box["error"]
@@ -834,4 +855,6 @@ def _run_threads(shares, starts, block, Nmax, bundles, plan, rec, progress, tota
         stop.set()
         raise
     finally:
-        pool.shutdown(wait=True)
+        # Through any further interrupt: the workers step MjData that the caller's frame owns,
+        # and a frame left early would free it under them.
+        _wait_through_interrupts(lambda: pool.shutdown(wait=True))

@@ -334,7 +334,11 @@ def simulate_mjpid_many(
         MjPidError: as :func:`simulate_mjpid`, for the first run that has the problem.
         StoppedError: ``stop`` was set.
     """
-    preps = [_prepare(sc, spec, share_model=True) for sc, spec in runs]
+    preps = []
+    for sc, spec in runs:  # about 15 ms per distinct model: a stop request is heard here too
+        if stop is not None and stop.is_set():
+            raise StoppedError("MJ-PID runs stopped: the caller was interrupted")
+        preps.append(_prepare(sc, spec, share_model=True))
     recs: list[_Rec | None] = [None] * len(preps)
     groups: dict[tuple[Any, ...], list[int]] = {}
     for i, (sc, _) in enumerate(runs):

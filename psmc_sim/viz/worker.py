@@ -46,7 +46,20 @@ _BOOT = "import sys; sys.path[:] = {path!r}; import runpy; runpy.run_module('psm
 def _command() -> list[str]:
     """The child's command line: this interpreter, its flags (``-W``, ``-X``, ``-O``...), the parent's path."""
     flags: list[str] = subprocess._args_from_interpreter_flags()  # type: ignore[attr-defined]
-    return [sys.executable, *flags, "-P", "-c", _BOOT.format(path=list(sys.path))]
+    path = [os.fsdecode(p) for p in sys.path if isinstance(p, str | bytes | os.PathLike)]
+    return [sys.executable, *flags, "-P", "-c", _BOOT.format(path=path)]
+
+
+def _files(answer: object, expected: list[str]) -> list[tuple[str, bytes]] | None:
+    """The answer's files if it is ``("ok", [(name, bytes), ...])`` with the ``expected`` names, else None."""
+    if not (isinstance(answer, tuple) and len(answer) == 2 and answer[0] == "ok" and isinstance(answer[1], list)):
+        return None
+    files = answer[1]
+    if not all(isinstance(f, tuple) and len(f) == 2 and isinstance(f[1], bytes) for f in files):
+        return None
+    if [f[0] for f in files] != expected:
+        return None
+    return [(str(name), bytes(data)) for name, data in files]
 
 
 class FigureWorker:
@@ -87,15 +100,7 @@ class FigureWorker:
             return None  # the child died, answered garbage, or the job could not be sent
         finally:
             self.close()
-        if not (isinstance(answer, tuple) and len(answer) == 2 and answer[0] == "ok"):
-            return None
-        files = answer[1]
-        expected = [f"{name}.{fmt}" for fmt in formats]
-        if not (isinstance(files, list) and [f[0] for f in files] == expected):
-            return None
-        if not all(isinstance(data, bytes) for _, data in files):
-            return None
-        return [(str(f), bytes(data)) for f, data in files]
+        return _files(answer, [f"{name}.{fmt}" for fmt in formats])
 
     def abort(self) -> None:
         """Kill the child now (the caller is being interrupted): :meth:`render` returns None from here on."""
@@ -169,7 +174,10 @@ if __name__ == "__main__":
     # The answer gets stdout's descriptor for itself; anything printed goes to stderr.
     _answer_fd = os.dup(sys.stdout.fileno())
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
-    status = _serve(sys.stdin.buffer, _answer_fd)
+    try:
+        status = _serve(sys.stdin.buffer, _answer_fd)
+    except BaseException:  # a failed child is a parent drawing for itself, quietly
+        status = 1
     # At once, without the interpreter's teardown (0.1 s with matplotlib loaded), which the
     # parent would wait for: the answer is written and flushed.
     sys.stderr.flush()

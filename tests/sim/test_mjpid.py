@@ -359,6 +359,21 @@ def test_one_batch_of_different_runs_equals_each_run_alone(write_scenario):
         _assert_same_series(new, simulate_mjpid_reference(sc, spec))
 
 
+@pytest.mark.parametrize("actuator", ACTUATORS)
+def test_stretches_of_any_length_give_the_same_series(write_scenario, monkeypatch, actuator):
+    """The rollouts split every STRETCH samples (for stop requests): where they split changes no bit."""
+    from psmc_sim.sim import mjpid
+
+    sc = _scenario(write_scenario, CUT_AND_PUSH, duration=0.8)
+    spec = _mj_spec(sc, actuator=actuator)
+    ref = simulate_mjpid_reference(sc, spec)
+    for stretch in (7, 1):
+        monkeypatch.setattr(mjpid, "STRETCH", stretch)
+        (new,) = simulate_mjpid_many([(sc, spec)])
+        for name in ("p", "v", "f", "applied"):
+            np.testing.assert_array_equal(getattr(new, name), getattr(ref, name), err_msg=f"{name}, STRETCH {stretch}")
+
+
 def test_batched_path_ends_a_diverging_run_where_the_loop_does(write_scenario):
     """A push no motor could cause: the same end sample and reason as the reference loop."""
     kick = '[[disturbances]]\nkind = "joint_torque"\njoint = "U"\nstart = 0.2\nend = 0.5\ntorque = 5000.0\n'

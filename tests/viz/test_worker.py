@@ -61,6 +61,9 @@ def test_the_workers_figures_are_byte_identical_to_this_process(tmp_path, scenar
         "import pickle, sys; sys.stdin.buffer.read(); pickle.dump(('ok',), sys.stdout.buffer)",  # nonsense
         "import pickle, sys; sys.stdin.buffer.read(); pickle.dump(('ok', [('x.png', b'')]), sys.stdout.buffer)",
         "import pickle, sys; sys.stdin.buffer.read(); pickle.dump(('error', 'x'), sys.stdout.buffer)",  # failed
+        "import pickle, sys; sys.stdin.buffer.read(); pickle.dump(('ok', [1]), sys.stdout.buffer)",
+        "import pickle, sys; sys.stdin.buffer.read(); pickle.dump(('ok', [('case.png',)]), sys.stdout.buffer)",
+        "import pickle, sys; sys.stdin.buffer.read(); pickle.dump(('ok', [], 3), sys.stdout.buffer)",
     ],
 )
 def test_a_worker_that_fails_leaves_the_drawing_to_this_process(tmp_path, monkeypatch, scenario, child) -> None:
