@@ -54,6 +54,7 @@ from psmc_sim.sim.loop import simulate_many
 
 __all__ = [
     "PARTS",
+    "bare_loop",
     "bench_batch",
     "bench_controllers",
     "bench_fresh_run",
@@ -61,7 +62,12 @@ __all__ = [
     "bench_paper_suite",
     "bench_single",
     "bench_user_controller",
+    "best_time",
+    "holding_data",
+    "replay_loop",
     "run_bench",
+    "steps_per_run",
+    "with_every_type",
 ]
 
 TARGETS = {"single_ratio": 0.5, "batch_ratio": 0.85, "sweep_peak_mb": 2048.0, "fresh_run_factor": 8.0}
@@ -72,7 +78,7 @@ USER_EXAMPLE = Path("examples/clamped_pid/fig9_clamped_pid.toml")
 README_START, README_END = "<!-- bench:start -->", "<!-- bench:end -->"
 
 
-def _best(fn: Callable[[], Any], repeats: int) -> float:
+def best_time(fn: Callable[[], Any], repeats: int) -> float:
     best = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -81,12 +87,12 @@ def _best(fn: Callable[[], Any], repeats: int) -> float:
     return best
 
 
-def _steps_per_run(sc: Scenario) -> int:
+def steps_per_run(sc: Scenario) -> int:
     nsub = round(sc.control_period / sc.arm.timestep)
     return (round(sc.settle / sc.control_period) + round(sc.duration / sc.control_period) + 1) * nsub
 
 
-def _holding_data(sc: Scenario) -> mujoco.MjData:
+def holding_data(sc: Scenario) -> mujoco.MjData:
     """MjData at rest at the scenario's initial pose with a gravity-compensating command."""
     arm = sc.arm
     data = mujoco.MjData(arm.model)
@@ -100,12 +106,12 @@ def _best_pair(a: Callable[[], Any], b: Callable[[], Any], repeats: int) -> tupl
     """Best times [s] of ``a`` and ``b``, timed alternately: on a shared machine both see the same load."""
     best_a = best_b = float("inf")
     for _ in range(repeats):
-        best_a = min(best_a, _best(a, 1))
-        best_b = min(best_b, _best(b, 1))
+        best_a = min(best_a, best_time(a, 1))
+        best_b = min(best_b, best_time(b, 1))
     return best_a, best_b
 
 
-def _replay(scenario: Scenario, applied: np.ndarray) -> Callable[[], None]:
+def replay_loop(scenario: Scenario, applied: np.ndarray) -> Callable[[], None]:
     """A Python ``mj_step`` loop replaying joint torques ``applied`` ``(N, n)`` [N·m] from the initial pose."""
     arm = scenario.arm
     model = arm.model
@@ -113,7 +119,7 @@ def _replay(scenario: Scenario, applied: np.ndarray) -> Callable[[], None]:
     ctrl = np.repeat(arm.ctrl_from_torque(applied), nsub, axis=0)
 
     def replay() -> None:
-        data = _holding_data(scenario)
+        data = holding_data(scenario)
         step = mujoco.mj_step
         for u in ctrl:
             data.ctrl[:] = u
@@ -122,12 +128,12 @@ def _replay(scenario: Scenario, applied: np.ndarray) -> Callable[[], None]:
     return replay
 
 
-def _bare(scenario: Scenario, steps: int) -> Callable[[], None]:
+def bare_loop(scenario: Scenario, steps: int) -> Callable[[], None]:
     """A bare Python ``mj_step`` loop of ``steps`` steps holding the initial pose."""
     model = scenario.arm.model
 
     def bare() -> None:
-        data = _holding_data(scenario)
+        data = holding_data(scenario)
         step = mujoco.mj_step
         for _ in range(steps):
             step(model, data)
@@ -139,18 +145,18 @@ def bench_single(scenario: Scenario, *, label: str | None = None, repeats: int =
     """(a) One closed-loop run against a bare ``mj_step`` loop holding the same pose."""
     psmc = [c for c in scenario.controllers if c.type == "PSMC"] or list(scenario.controllers)
     spec = next((c for c in scenario.controllers if c.label == label), psmc[-1])
-    steps = _steps_per_run(scenario)
+    steps = steps_per_run(scenario)
     simulate_many([(scenario, spec)])  # warm-up: loads the compiled kernel
-    t_run = _best(lambda: simulate_many([(scenario, spec)]), repeats)
+    t_run = best_time(lambda: simulate_many([(scenario, spec)]), repeats)
     model = scenario.arm.model
 
     def bare() -> None:
-        data = _holding_data(scenario)
+        data = holding_data(scenario)
         step = mujoco.mj_step
         for _ in range(steps):
             step(model, data)
 
-    t_bare = _best(bare, repeats)
+    t_bare = best_time(bare, repeats)
     return {
         "scenario": scenario.name,
         "controller": spec.label,
@@ -182,16 +188,16 @@ def bench_batch(
     nthread = nthread or os.cpu_count() or 1
     psmc = specs or [c for c in scenario.controllers if c.type == "PSMC"] or list(scenario.controllers)
     runs = [(scenario, psmc[i % len(psmc)]) for i in range(nsim)]
-    steps = _steps_per_run(scenario)
+    steps = steps_per_run(scenario)
     simulate_many(runs[:2], nthread=nthread, engine=engine)  # warm-up: compiles the loop
     results: list = []
-    t_closed = _best(
+    t_closed = best_time(
         lambda: results.__setitem__(slice(None), simulate_many(runs, nthread=nthread, engine=engine)), repeats
     )
 
     arm = scenario.arm
     model = arm.model
-    data0 = _holding_data(scenario)
+    data0 = holding_data(scenario)
     spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.empty(mujoco.mj_stateSize(model, spec_state))
     mujoco.mj_getState(model, data0, state, spec_state)
@@ -200,7 +206,7 @@ def bench_batch(
     control = np.stack([np.repeat(arm.ctrl_from_torque(r.applied), nsub, axis=0) for r in results])
     datas = [mujoco.MjData(model) for _ in range(nthread)]
     mujoco.rollout.rollout(model, datas, initial[:1], control[:1, :10])  # warm-up
-    t_open = _best(lambda: mujoco.rollout.rollout(model, datas, initial, control), repeats)
+    t_open = best_time(lambda: mujoco.rollout.rollout(model, datas, initial, control), repeats)
     open_steps = control.shape[1] * nsim
     return {
         "scenario": scenario.name,
@@ -214,7 +220,7 @@ def bench_batch(
     }
 
 
-def _every_type(scenario_path: Path, tmp: Path) -> Scenario:
+def with_every_type(scenario_path: Path, tmp: Path) -> Scenario:
     """The scenario with one controller of every registry type it lacks appended (their defaults)."""
     sc = load_scenario(scenario_path)
     doc = tomllib.loads(Path(scenario_path).read_text())
@@ -262,9 +268,9 @@ def bench_controllers(scenario_path: Path, *, nsim: int = 64, nthread: int = 0, 
     """(e) Every controller type's single run against the bare loop; MJ-PID batched against rollout."""
     nthread = nthread or os.cpu_count() or 1
     with tempfile.TemporaryDirectory() as tmp:
-        sc = _every_type(scenario_path, Path(tmp))
-    steps = _steps_per_run(sc)
-    bare = _bare(sc, steps)
+        sc = with_every_type(scenario_path, Path(tmp))
+    steps = steps_per_run(sc)
+    bare = bare_loop(sc, steps)
     rows: list[dict[str, Any]] = []
     t_bare = float("inf")
     for spec in sc.controllers:
@@ -276,7 +282,7 @@ def bench_controllers(scenario_path: Path, *, nsim: int = 64, nthread: int = 0, 
         # replaying this run's own applied torques (recorded samples only, no settle), so that
         # a ratio below target can be told apart as the motion's own cost (stiff friction
         # solves while a controller chatters) or psmc-sim's.
-        t_replay = _best(_replay(sc, simulate_many([(sc, spec)])[0].applied), repeats)
+        t_replay = best_time(replay_loop(sc, simulate_many([(sc, spec)])[0].applied), repeats)
         rows.append({"type": spec.type, "label": spec.label, "ratio": t_b / t_run, "replay_ratio": t_replay / t_run})
     slowest = min(rows, key=lambda r: float(r["ratio"]))
     mj = next(c for c in sc.controllers if c.type == "MJ-PID")
@@ -312,8 +318,8 @@ def bench_fresh_run(scenario_path: Path, *, repeats: int = 3, cwd: Path | None =
     an install compiles); the wall time is the best of ``repeats`` children after it.
     """
     sc = load_scenario(scenario_path)
-    steps = sum(_steps_per_run(sc) for _ in sc.controllers)
-    bare = _bare(sc, steps)
+    steps = sum(steps_per_run(sc) for _ in sc.controllers)
+    bare = bare_loop(sc, steps)
     walls, bares = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeats + 1):
@@ -323,8 +329,8 @@ def bench_fresh_run(scenario_path: Path, *, repeats: int = 3, cwd: Path | None =
                 raise RuntimeError(f"bench (f): {' '.join(cmd)} exited with status {rc}")
             walls.append(wall)
             if i:  # the bare loop timed between the children: both see the same load
-                bares.append(_best(bare, 1))
-    t_bare = min(bares) if bares else _best(bare, 1)
+                bares.append(best_time(bare, 1))
+    t_bare = min(bares) if bares else best_time(bare, 1)
     wall = min(walls[1:]) if repeats else walls[0]
     return {
         "scenario": sc.name,

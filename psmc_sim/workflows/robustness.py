@@ -77,6 +77,7 @@ __all__ = [
     "draw_plant",
     "evaluate_plant",
     "load_distributions",
+    "plant_claims",
     "run_robustness",
     "wilson",
 ]
@@ -293,7 +294,7 @@ def build_plant(params: Mapping[str, float], folder: Path) -> dict[str, Scenario
 # One plant
 
 
-def _claims(results: Path, runs_of: Mapping[str, dict[str, RunResult]]) -> list[ClaimResult]:
+def plant_claims(results: Path, runs_of: Mapping[str, dict[str, RunResult]]) -> list[ClaimResult]:
     """The report's claims on this plant's runs: claims 1-7 on ``runs_of`` (by scenario, then label, as
     :func:`psmc_sim.analysis.claims.load_scenario_runs` gives them), claim 8 on the record runs under
     ``results`` (nominal variant only)."""
@@ -383,7 +384,7 @@ def evaluate_plant(plant: Plant, work: Path, *, save_series: bool = False, nthre
                 if not is_record:
                     in_memory[sc.name] = {r.label: r for r in res}
         copy_record(record, results)
-        claims = _claims(results, in_memory)
+        claims = plant_claims(results, in_memory)
         del in_memory
     finally:
         if not save_series:

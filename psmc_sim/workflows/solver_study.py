@@ -58,10 +58,10 @@ from psmc_sim.scenario.parse import load_scenario, scenario_from_dict
 from psmc_sim.scenario.spec import Scenario
 from psmc_sim.sim.loop import simulate_many
 from psmc_sim.workflows.batch import plan_chunks, simulate_scenarios
-from psmc_sim.workflows.bench import _bare, _best, _every_type, _holding_data, _replay, _steps_per_run
+from psmc_sim.workflows.bench import bare_loop, best_time, holding_data, replay_loop, steps_per_run, with_every_type
 from psmc_sim.workflows.outputs import write_scenario_results
 from psmc_sim.workflows.record import record_runs
-from psmc_sim.workflows.robustness import SCENARIO_NAMES, _claims, to_toml
+from psmc_sim.workflows.robustness import SCENARIO_NAMES, plant_claims, to_toml
 
 __all__ = [
     "SOLVERS",
@@ -219,7 +219,7 @@ def evaluate_claims(results: Path, runs_of: Mapping[str, dict[str, RunResult]]) 
     """
     if any(name not in runs_of for name in SCENARIO_NAMES):
         return None
-    return _claims(results, runs_of)
+    return plant_claims(results, runs_of)
 
 
 @dataclass(frozen=True)
@@ -309,7 +309,7 @@ class Cost:
 def _iterations(scenario: Scenario, ctrl: np.ndarray | None, steps: int) -> float:
     """Mean ``solver_niter[0]`` over a loop (replaying ``ctrl`` per step, or holding for ``steps``)."""
     model = scenario.arm.model
-    data = _holding_data(scenario)
+    data = holding_data(scenario)
     total = 0
     n = len(ctrl) if ctrl is not None else steps
     for k in range(n):
@@ -328,16 +328,16 @@ def cost_loops(scenario_file: Path, tmp: Path, *, types: Sequence[str] | None = 
     """The loops :func:`measure_cost` times: the bare holding loop, then a replay of each type's run.
 
     ``scenario_file`` is a scenario whose model is the variant to time; a type it lacks is added
-    with its defaults (``psmc-sim bench``'s ``_every_type``). ``types``: the controller types
+    with its defaults (``psmc-sim bench``'s ``with_every_type``). ``types``: the controller types
     whose runs are replayed (default: every registry type, as ``psmc-sim bench`` part (e)).
     Each type's run is simulated once (one thread) for the torques to replay; the iterations are
     counted in a separate pass.
     """
     tmp = Path(tmp)
     tmp.mkdir(parents=True, exist_ok=True)
-    sc = _every_type(Path(scenario_file), tmp)
-    steps = _steps_per_run(sc)
-    out: list[CostLoop] = [("hold (bare loop)", _bare(sc, steps), steps, _iterations(sc, None, steps))]
+    sc = with_every_type(Path(scenario_file), tmp)
+    steps = steps_per_run(sc)
+    out: list[CostLoop] = [("hold (bare loop)", bare_loop(sc, steps), steps, _iterations(sc, None, steps))]
     nsub = round(sc.control_period / sc.arm.timestep)
     for t in registry.names() if types is None else types:
         spec = next((c for c in sc.controllers if c.type == t), None)
@@ -345,7 +345,7 @@ def cost_loops(scenario_file: Path, tmp: Path, *, types: Sequence[str] | None = 
             continue
         res = simulate_many([(sc, spec)], nthread=1)[0]
         ctrl = np.repeat(sc.arm.ctrl_from_torque(res.applied), nsub, axis=0)
-        out.append((f"{spec.label} replay", _replay(sc, res.applied), len(ctrl), _iterations(sc, ctrl, len(ctrl))))
+        out.append((f"{spec.label} replay", replay_loop(sc, res.applied), len(ctrl), _iterations(sc, ctrl, len(ctrl))))
     return out
 
 
@@ -356,7 +356,7 @@ def time_loops(loops: Mapping[str, Sequence[CostLoop]], repeats: int = 5) -> dic
     for _ in range(repeats):
         for key, group in loops.items():
             for i, (_, fn, _, _) in enumerate(group):
-                best[key][i] = min(best[key][i], _best(fn, 1))
+                best[key][i] = min(best[key][i], best_time(fn, 1))
     return {k: [Cost(case, best[k][i] / n * 1e6, it) for i, (case, _, n, it) in enumerate(v)]
             for k, v in loops.items()}  # fmt: skip
 
