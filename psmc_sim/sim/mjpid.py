@@ -586,25 +586,26 @@ def _run_batch(
     A = np.zeros((nsim, Nmax, max(na, 1)))
     applied = np.full((nsim, Nmax, n), np.nan)
     tend = np.full((nsim, Nmax), np.nan)  # the clock after each sample's substeps [s]
-    cuts = sorted({
-        0, *Ns.tolist(), *range(STRETCH, Nmax, STRETCH),  # a stop request waits one stretch at most
-        *(k for prep in preps for k in _change_points(prep.inputs, prep.t.size)),
-    })  # fmt: skip
+    changes = {0, *(k for prep in preps for k in _change_points(prep.inputs, prep.t.size))}
+    # Stretches also end where a run ends, and every STRETCH samples (a stop request waits one
+    # stretch at most); there the inputs stay as they are.
+    cuts = sorted({*changes, *Ns.tolist(), *range(STRETCH, Nmax, STRETCH)})
     for k0, k1 in itertools.pairwise(cuts):
         if stop is not None and stop.is_set():
             raise StoppedError("MJ-PID runs stopped: the caller was interrupted")
         ids = np.flatnonzero(Ns > k0)
         rows = _rows(ids)
-        for i in ids.tolist():
-            inp = preps[i].inputs
-            models[i].actuator_forcerange[:] = ranges[i] * inp.ON[k0][:, None]  # [0, 0]: MuJoCo clips to zero
-            qfrc[i, dadr] = inp.TAU[k0]
-            for bid, _, _ in inp.loads:
-                xfrc[i, bid] = 0.0
-            for bid, ks, wrench in inp.loads:  # loads on one body add up
-                if ks[k0]:
-                    xfrc[i, bid] += wrench
-        b.set_models(models)  # the batch reads the edited force ranges from here on
+        if k0 in changes:
+            for i in ids.tolist():
+                inp = preps[i].inputs
+                models[i].actuator_forcerange[:] = ranges[i] * inp.ON[k0][:, None]  # [0, 0]: MuJoCo clips to zero
+                qfrc[i, dadr] = inp.TAU[k0]
+                for bid, _, _ in inp.loads:
+                    xfrc[i, bid] = 0.0
+                for bid, ks, wrench in inp.loads:  # loads on one body add up
+                    if ks[k0]:
+                        xfrc[i, bid] += wrench
+            b.set_models(models)  # the batch reads the edited force ranges from here on
         Q[rows, k0], V[rows, k0] = qpos[rows], qvel[rows]
         if na:
             A[rows, k0, :na] = act[rows]

@@ -79,6 +79,7 @@ __all__ = [
     "load_distributions",
     "plant_claims",
     "run_robustness",
+    "simulate_and_judge",
     "wilson",
 ]
 
@@ -351,6 +352,52 @@ def _num(x: float) -> str:
     return repr(float(x)) if math.isfinite(float(x)) else str(float(x))
 
 
+def simulate_and_judge(
+    scenarios: Mapping[str, Scenario],
+    results: Path,
+    *,
+    judge: bool = True,
+    write_all: bool = False,
+    keep_record: bool = False,
+    nthread: int = 0,
+    echo: Callable[[str], None] | None = None,
+) -> tuple[dict[str, dict[str, RunResult]], list[ClaimResult] | None]:
+    """Simulate ``scenarios`` and the record's trip-on nominal runs, and judge the claims on them
+    (without ``judge``: only ``scenarios``, no claims).
+
+    What a plant of the study (or a solver variant, :mod:`psmc_sim.workflows.solver_study`) is
+    judged by: claims 1-7 on the runs in memory (the series of one plant: ~0.1 GB), claim 8 on the
+    record runs, which are written under ``results`` (every run with ``write_all``, under
+    ``results/<name>``); the sweeps are not run (:func:`plant_claims`).
+
+    Returns:
+        ``(runs, claims)``: runs by scenario name and label, the record's as ``record/<name>`` if
+        ``keep_record``; the claims, or None if ``scenarios`` lacks one a claim reads.
+    """
+    record = load_record(DEFAULT_RECORD, scenarios, only_known=True) if judge else None
+    rec_runs = (
+        [] if record is None else [r for r in record_runs(record, scenarios)[0] if r.trip and r.variant == "nominal"]
+    )
+    items: list[tuple[str, Scenario, Path, bool]] = [(n, sc, results / n, False) for n, sc in scenarios.items()]
+    items += [(f"record/{r.scenario.name}", r.scenario, r.folder(results), True) for r in rec_runs]
+    scs = [sc for _, sc, _, _ in items]
+    runs: dict[str, dict[str, RunResult]] = {}
+    for chunk in plan_chunks(scs, _CHUNK_RUNS):
+        done = simulate_scenarios([scs[i] for i in chunk], nthread=nthread)
+        for i, res in zip(chunk, done, strict=True):
+            name, sc, where, is_record = items[i]
+            if is_record or write_all:
+                write_scenario_results(sc, res, where, formats=())
+            if keep_record or not is_record:
+                runs[name] = {r.label: r for r in res}
+            if echo is not None:
+                echo(f"  {name}: {len(res)} runs")
+    if record is None or any(name not in scenarios for name in SCENARIO_NAMES):
+        return runs, None
+    copy_record(record, results)
+    return runs, plant_claims(results, {n: r for n, r in runs.items() if not n.startswith("record/")})
+
+
 def evaluate_plant(plant: Plant, work: Path, *, save_series: bool = False, nthread: int = 0) -> dict[str, str]:
     """Simulate and evaluate one plant; return its ``plants.csv`` row (strings).
 
@@ -366,26 +413,8 @@ def evaluate_plant(plant: Plant, work: Path, *, save_series: bool = False, nthre
     shutil.rmtree(folder, ignore_errors=True)
     try:
         scenarios = build_plant(plant.params, folder)
-        results = folder / "results"
-        record = load_record(DEFAULT_RECORD, scenarios, only_known=True)
-        rec_runs = [r for r in record_runs(record, scenarios)[0] if r.trip and r.variant == "nominal"]
-        items: list[tuple[Scenario, Path, bool]] = [(sc, results / name, False) for name, sc in scenarios.items()]
-        items += [(r.scenario, r.folder(results), True) for r in rec_runs]
-        scs = [sc for sc, _, _ in items]
-        # Claims 1-7 read the runs in memory (the series of one plant: ~0.1 GB); only the record runs,
-        # which claim 8 reads from their folders, are written (all runs with save_series).
-        in_memory: dict[str, dict[str, RunResult]] = {}
-        for chunk in plan_chunks(scs, _CHUNK_RUNS):
-            done = simulate_scenarios([scs[i] for i in chunk], nthread=nthread)
-            for i, res in zip(chunk, done, strict=True):
-                sc, where, is_record = items[i]
-                if is_record or save_series:
-                    write_scenario_results(sc, res, where, formats=())
-                if not is_record:
-                    in_memory[sc.name] = {r.label: r for r in res}
-        copy_record(record, results)
-        claims = plant_claims(results, in_memory)
-        del in_memory
+        claims = simulate_and_judge(scenarios, folder / "results", write_all=save_series, nthread=nthread)[1]
+        assert claims is not None  # a plant has every claim's scenario
     finally:
         if not save_series:
             shutil.rmtree(folder, ignore_errors=True)

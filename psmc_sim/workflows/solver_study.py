@@ -48,7 +48,6 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from psmc_sim.analysis.record import DEFAULT_RECORD, copy_record, load_record
 from psmc_sim.analysis.verdicts import ClaimResult, Verdict
 from psmc_sim.controllers import registry
 from psmc_sim.resources import scenarios_dir
@@ -57,11 +56,8 @@ from psmc_sim.results.run import RunResult
 from psmc_sim.scenario.parse import load_scenario, scenario_from_dict
 from psmc_sim.scenario.spec import Scenario
 from psmc_sim.sim.loop import simulate_many
-from psmc_sim.workflows.batch import plan_chunks, simulate_scenarios
 from psmc_sim.workflows.bench import bare_loop, best_time, holding_data, replay_loop, steps_per_run, with_every_type
-from psmc_sim.workflows.outputs import write_scenario_results
-from psmc_sim.workflows.record import record_runs
-from psmc_sim.workflows.robustness import SCENARIO_NAMES, plant_claims, to_toml
+from psmc_sim.workflows.robustness import simulate_and_judge, to_toml
 
 __all__ = [
     "SOLVERS",
@@ -70,7 +66,6 @@ __all__ = [
     "compare_runs",
     "contact_summary",
     "cost_loops",
-    "evaluate_claims",
     "friction_hold",
     "measure_cost",
     "run_study",
@@ -87,8 +82,6 @@ COST_SCENARIO = "fig9_setpoint_compare"
 #: Hold test: length [s] and the fraction of the breakaway torque applied.
 HOLD_S = 2.0
 HOLD_FRACTION = 0.99
-#: Runs stepped together per chunk (bounds memory, as the robustness study does).
-_CHUNK_RUNS = 16
 _OPTION = re.compile(r"<option\b[^>]*?/?>", re.S)
 _SOLVER_ATTR = re.compile(r"""(\bsolver\s*=\s*)(["'])[^"']*\2""")
 
@@ -183,43 +176,15 @@ def simulate_solver(
 ) -> tuple[dict[str, dict[str, RunResult]], list[ClaimResult] | None]:
     """Simulate every scenario and (with ``claims``) the record's trip-on nominal runs; evaluate the claims.
 
+    As the robustness study judges a plant (:func:`psmc_sim.workflows.robustness.simulate_and_judge`).
+
     Returns:
         ``(runs, claims)``: runs by scenario name (record runs as ``record/<name>``) and label;
-        the claims as :func:`evaluate_claims` gives them (None without ``claims``).
+        the claims (None without ``claims``, or if a scenario the claims read is missing).
     """
-    items: list[tuple[str, Scenario, Path | None]] = [(n, sc, None) for n, sc in scenarios.items()]
-    results = Path(work) / "results"
-    record = None
-    if claims:
-        record = load_record(DEFAULT_RECORD, scenarios, only_known=True)
-        rec = [r for r in record_runs(record, scenarios)[0] if r.trip and r.variant == "nominal"]
-        items += [(f"record/{r.scenario.name}", r.scenario, r.folder(results)) for r in rec]
-    scs = [sc for _, sc, _ in items]
-    out: dict[str, dict[str, RunResult]] = {}
-    for chunk in plan_chunks(scs, _CHUNK_RUNS):
-        done = simulate_scenarios([scs[i] for i in chunk], nthread=nthread)
-        for i, res in zip(chunk, done, strict=True):
-            name, sc, where = items[i]
-            if where is not None:
-                write_scenario_results(sc, res, where, formats=())
-            out[name] = {r.label: r for r in res}
-            echo(f"  {name}: {len(res)} runs")
-    found = None
-    if record is not None:
-        copy_record(record, results)
-        found = evaluate_claims(results, {n: r for n, r in out.items() if not n.startswith("record/")})
-    return out, found
-
-
-def evaluate_claims(results: Path, runs_of: Mapping[str, dict[str, RunResult]]) -> list[ClaimResult] | None:
-    """The report's claims on these runs, as the robustness study evaluates a plant (no sweeps).
-
-    ``results`` holds the record's trip-on nominal runs (claim 8). None if a scenario the claims
-    read is missing from ``runs_of``.
-    """
-    if any(name not in runs_of for name in SCENARIO_NAMES):
-        return None
-    return plant_claims(results, runs_of)
+    return simulate_and_judge(
+        scenarios, Path(work) / "results", judge=claims, keep_record=True, nthread=nthread, echo=echo
+    )
 
 
 @dataclass(frozen=True)

@@ -82,7 +82,7 @@ def test_a_solver_compared_with_itself_differs_by_nothing_and_newton_by_little(w
 
 
 def test_claims_are_not_evaluated_without_their_scenarios(tmp_path):
-    assert S.evaluate_claims(tmp_path, {}) is None
+    assert S.simulate_solver({}, tmp_path) == ({}, None)
 
 
 def test_cost_is_positive_with_iteration_counts(write_scenario, tmp_path):
